@@ -1,0 +1,84 @@
+"""The front end as one call: read a .swarm file, parse, resolve, lint.
+
+`load` never raises for anything the user wrote; it raises `SourceError`
+only when the file cannot be read at all (the CLI's exit code 2).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from swarmspec import lint
+from swarmspec.diagnostics import Diagnostic, SourceFile, Span, error, has_errors, sorted_unique
+from swarmspec.mission import Mission
+from swarmspec.parser import parse
+from swarmspec.resolve import resolve
+
+MAX_FILE_BYTES = 4 * 1024 * 1024
+
+
+class SourceError(Exception):
+    """The file could not be read (missing, unreadable, not UTF-8, too large)."""
+
+
+@dataclass(frozen=True)
+class FrontEndResult:
+    source: SourceFile
+    mission: Mission | None
+    diagnostics: tuple[Diagnostic, ...]
+
+    @property
+    def ok(self) -> bool:
+        return self.mission is not None and not has_errors(self.diagnostics)
+
+
+def read_source(path: str | Path) -> SourceFile:
+    p = Path(path)
+    try:
+        size = p.stat().st_size
+        if p.is_dir():
+            raise SourceError(f"{path}: is a directory, not a .swarm file")
+        if size > MAX_FILE_BYTES:
+            raise SourceError(f"{path}: the file is {size / 1e6:.1f} MB; the limit for a mission "
+                              f"is {MAX_FILE_BYTES // (1024 * 1024)} MB")
+        data = p.read_bytes()
+    except FileNotFoundError:
+        raise SourceError(f"{path}: no such file") from None
+    except PermissionError:
+        raise SourceError(f"{path}: permission denied") from None
+    except OSError as exc:
+        raise SourceError(f"{path}: cannot read the file ({exc.strerror})") from None
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = data[:exc.start].count(b"\n") + 1
+        raise SourceError(f"{path}:{line}: the file is not UTF-8 text (byte 0x{data[exc.start]:02x}"
+                          f" at offset {exc.start}); save it as UTF-8") from None
+    return SourceFile(str(path), text.removeprefix("\ufeff"))
+
+
+def analyse(source: SourceFile) -> FrontEndResult:
+    """Parse, resolve and lint text already read."""
+    if "\x00" in source.text:
+        line = source.text[:source.text.index("\x00")].count("\n") + 1
+        diag = error("E006", "the file contains a NUL byte: it does not look like a text file",
+                     Span.point(source.name, line, 1))
+        return FrontEndResult(source, None, (diag,))
+    parsed = parse(source.text, source.name)
+    if parsed.tree is None:
+        return FrontEndResult(source, None, tuple(sorted_unique(parsed.diagnostics)))
+    resolved = resolve(parsed.tree, source.text)
+    diagnostics = list(resolved.diagnostics)
+    if resolved.mission is not None:
+        diagnostics += lint.run(parsed.tree, resolved.mission)
+    mission = resolved.mission if not has_errors(diagnostics) else None
+    return FrontEndResult(source, mission, tuple(sorted_unique(diagnostics)))
+
+
+def load(path: str | Path) -> FrontEndResult:
+    return analyse(read_source(path))
+
+
+def load_text(text: str, name: str = "<input>") -> FrontEndResult:
+    return analyse(SourceFile(name, text))

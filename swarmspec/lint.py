@@ -1,0 +1,154 @@
+"""Lint: warnings and information on a mission that is already valid.
+
+A tuple of small pure checks, each taking the syntax tree and the resolved
+mission and yielding diagnostics (the shape of sqlglot's optimizer rules).
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Callable, Iterator
+
+from swarmspec import formula as fm
+from swarmspec import syntax as sx
+from swarmspec.diagnostics import Diagnostic, Note, info, warning
+from swarmspec.mission import OBSTACLE, ClauseKind, Mission
+
+Check = Callable[[sx.File, Mission], Iterator[Diagnostic]]
+
+MAX_TRUTH_TABLE_ATOMS = 12
+
+
+def _referenced_names(tree: sx.File) -> set[str]:
+    """Every name used anywhere except where it is declared."""
+    names: set[str] = set()
+    for stmt in tree.statements:
+        if isinstance(stmt, (sx.ClauseStmt, sx.DefineStmt)):
+            names.update(a.name for a in fm.atoms(stmt.formula))
+        elif isinstance(stmt, sx.OnlyStmt):
+            names.add(stmt.region.text)
+            names.update(f.text for f in stmt.formations)
+        elif isinstance(stmt, sx.StartStmt):
+            names.add(stmt.formation.text)
+            if isinstance(stmt.where, sx.Name):
+                names.add(stmt.where.text)
+        elif isinstance(stmt, sx.RegionStmt):
+            names.update(_region_refs(stmt.expr))
+    return names
+
+
+def _region_refs(expr: sx.RegionExpr) -> Iterator[str]:
+    stack = [expr]
+    while stack:
+        e = stack.pop()
+        if isinstance(e, sx.RegionRef):
+            yield e.name.text
+        elif isinstance(e, (sx.RegionUnion, sx.RegionInter)):
+            stack += [e.left, e.right]
+        elif isinstance(e, sx.RegionComplement):
+            stack.append(e.operand)
+
+
+def unused_regions(tree: sx.File, mission: Mission) -> Iterator[Diagnostic]:
+    used = _referenced_names(tree)
+    for region in mission.regions:
+        if region.name != OBSTACLE and region.name not in used:
+            yield warning("W701", f"region '{region.name}' is declared but never used",
+                          region.span, suggestion="use it in a formula or remove it")
+
+
+def unused_defines(tree: sx.File, mission: Mission) -> Iterator[Diagnostic]:
+    used = _referenced_names(tree)
+    for stmt in tree.statements:
+        if isinstance(stmt, sx.DefineStmt) and stmt.name.text not in used:
+            yield warning("W704", f"define '{stmt.name.text}' is never used", stmt.name.span)
+
+
+def unreachable_regions(tree: sx.File, mission: Mission) -> Iterator[Diagnostic]:
+    obstacles = mission.grid.obstacles
+    for region in mission.regions:
+        if region.name == OBSTACLE:
+            continue
+        if not region.cells:
+            yield warning("W705", f"region '{region.name}' has no cells: it is never true",
+                          region.span)
+        elif region.cells <= obstacles:
+            yield warning("W703", f"region '{region.name}' lies entirely on obstacles: the swarm "
+                                  "can never be there", region.span)
+
+
+def _leaves(f: fm.Formula) -> Iterator[tuple[bool, fm.Atom | fm.Compare]]:
+    """Atoms of a safety body, each with whether it sits under `next`."""
+    stack: list[tuple[fm.Formula, bool]] = [(f, False)]
+    while stack:
+        node, primed = stack.pop()
+        if isinstance(node, (fm.Atom, fm.Compare)):
+            yield primed, node
+        stack.extend((child, primed or isinstance(node, fm.Next)) for child in fm.children(node))
+
+
+def _key(primed: bool, leaf: fm.Atom | fm.Compare) -> tuple[bool, str]:
+    if isinstance(leaf, fm.Compare):
+        return primed, f"{leaf.name}=={leaf.value}"
+    return primed, leaf.name
+
+
+def evaluate(f: fm.Formula, env: dict[tuple[bool, str], bool], primed: bool = False) -> bool:
+    """Truth of a propositional formula with `next` (atoms looked up in `env`)."""
+    if isinstance(f, fm.Const):
+        return f.value
+    if isinstance(f, (fm.Atom, fm.Compare)):
+        value = env[_key(primed, f)]
+        return value if not (isinstance(f, fm.Compare) and f.op == "!=") else not value
+    if isinstance(f, fm.Not):
+        return not evaluate(f.operand, env, primed)
+    if isinstance(f, fm.Next):
+        return evaluate(f.operand, env, True)
+    if isinstance(f, (fm.Always, fm.Eventually)):
+        return evaluate(f.operand, env, primed)
+    a = evaluate(f.left, env, primed)
+    b = evaluate(f.right, env, primed)
+    if isinstance(f, fm.And):
+        return a and b
+    if isinstance(f, fm.Or):
+        return a or b
+    if isinstance(f, fm.Implies):
+        return (not a) or b
+    return a == b
+
+
+def _valid(f: fm.Formula, fixed: dict[tuple[bool, str], bool]) -> bool | None:
+    keys = sorted({_key(p, leaf) for p, leaf in _leaves(f)} - set(fixed))
+    if len(keys) > MAX_TRUTH_TABLE_ATOMS:
+        return None
+    for values in itertools.product((False, True), repeat=len(keys)):
+        if not evaluate(f, {**fixed, **dict(zip(keys, values))}):
+            return False
+    return True
+
+
+def vacuous_guarantees(tree: sx.File, mission: Mission) -> Iterator[Diagnostic]:
+    never_there = {(p, OBSTACLE): False for p in (False, True)}
+    for clause in mission.guarantees:
+        if clause.kind is not ClauseKind.SAFETY:
+            continue
+        if _valid(clause.body, {}):
+            yield info("I702", "this guarantee is always true: it constrains nothing",
+                       clause.span)
+        elif _valid(clause.body, never_there):
+            yield info("I701", "this guarantee holds by construction: the swarm never enters an "
+                               "obstacle cell (the transition system has no states there)",
+                       clause.span,
+                       notes=[Note("it is kept, and checked by the monitor, but costs nothing")])
+
+
+CHECKS: tuple[Check, ...] = (
+    unused_regions,
+    unused_defines,
+    unreachable_regions,
+    vacuous_guarantees,
+)
+
+
+def run(tree: sx.File, mission: Mission) -> list[Diagnostic]:
+    return [d for check in CHECKS for d in check(tree, mission)]

@@ -1,0 +1,807 @@
+"""Syntax tree -> `Mission`: name resolution and every semantic check.
+
+The resolver never stops at the first problem: each check records its
+diagnostics and the pass goes on, so a user sees every error of a file in
+one run. A `Mission` is produced only when no error was found.
+"""
+
+from __future__ import annotations
+
+import difflib
+import hashlib
+import math
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, fields, replace
+from itertools import combinations
+
+from swarmspec import formula as fm
+from swarmspec import syntax as sx
+from swarmspec.diagnostics import Diagnostic, Note, Span, error, warning
+from swarmspec.mission import (
+    OBSTACLE,
+    Cell,
+    Clause,
+    ClauseKind,
+    Control,
+    Formation,
+    Grid,
+    Input,
+    Mission,
+    OnlyRule,
+    Region,
+    Start,
+    Swarm,
+)
+
+MAX_CELLS = 1_000_000
+"""Largest grid accepted (columns x rows)."""
+
+RESERVED = frozenset({
+    "mission", "workspace", "cell", "map", "end", "legend", "region", "cells", "rect",
+    "swarm", "formation", "only", "in", "input", "bool", "define", "start", "assume",
+    "guarantee", "control", "not", "and", "or", "next", "always", "eventually",
+    "X", "G", "F", "true", "false",
+})
+
+
+@dataclass(frozen=True)
+class Param:
+    """A key of the `swarm` or `control` block: its default and valid range."""
+
+    key: str
+    default: float | str | None
+    kind: str = "number"  # "number", "integer" or "name"
+    minimum: float | None = 0.0
+    exclusive: bool = True  # the minimum itself is out of range
+    choices: tuple[str, ...] = ()
+
+    def range_text(self) -> str:
+        return f"{'>' if self.exclusive else '>='} {self.minimum:g}"
+
+
+SWARM_PARAMS = (
+    Param("robots", None, "integer", 1, exclusive=False),
+    Param("radius", 0.05),
+    Param("separation", 0.3),
+    Param("max_speed", 5.0),
+    Param("dynamics", "single_integrator", "name", choices=("single_integrator",)),
+)
+
+CONTROL_PARAMS = (
+    Param("settle_time", Control.settle_time),
+    Param("mu", Control.mu, minimum=1.0),
+    Param("goal_tolerance", Control.goal_tolerance),
+    Param("formation_tolerance", Control.formation_tolerance),
+    Param("slack_weight", Control.slack_weight),
+    Param("polygon_sides", Control.polygon_sides, "integer", 3, exclusive=False),
+    Param("max_barrier_rate", Control.max_barrier_rate),
+    Param("solver", Control.solver, "name", choices=("qpoases", "osqp", "qrqp")),
+)
+
+BOOL_DOMAIN: tuple[bool, bool] = (False, True)
+
+
+def did_you_mean(name: str, candidates: Iterable[str]) -> str | None:
+    match = difflib.get_close_matches(name, sorted(set(candidates)), n=1, cutoff=0.6)
+    return f"did you mean '{match[0]}'?" if match else None
+
+
+@dataclass(frozen=True)
+class ResolveResult:
+    mission: Mission | None
+    diagnostics: tuple[Diagnostic, ...]
+
+
+def resolve(tree: sx.File, source_text: str) -> ResolveResult:
+    resolver = _Resolver(tree, source_text)
+    mission = resolver.run()
+    return ResolveResult(mission, tuple(resolver.diagnostics))
+
+
+@dataclass(frozen=True)
+class _Declared:
+    """A name in the shared namespace: what it is and where it was declared."""
+
+    kind: str  # "region", "formation", "input" or "define"
+    span: Span
+
+
+class _Resolver:
+    def __init__(self, tree: sx.File, source_text: str) -> None:
+        self.tree = tree
+        self.file = tree.span.file
+        self.source_text = source_text
+        self.diagnostics: list[Diagnostic] = []
+        self.names: dict[str, _Declared] = {}
+        self.grid: Grid | None = None
+        self.region_cells: dict[str, set[Cell]] = {}
+        self.region_spans: dict[str, Span] = {}
+        self.inputs: dict[str, Input] = {}
+        self.formations: dict[str, Formation] = {}
+        self.defines: dict[str, sx.DefineStmt] = {}
+        self.used_defines: set[str] = set()
+        self.map_stmt: sx.MapStmt | None = None
+
+    # -- helpers -------------------------------------------------------------
+    def report(self, diagnostic: Diagnostic) -> None:
+        self.diagnostics.append(diagnostic)
+
+    def statements(self, kind: type) -> list:  # type: ignore[type-arg]
+        return [s for s in self.tree.statements if isinstance(s, kind)]
+
+    def single(self, kind: type, what: str):  # type: ignore[no-untyped-def]
+        """The one statement of `kind`; a second one is an error pointing at both."""
+        found = self.statements(kind)
+        for extra in found[1:]:
+            self.report(error("E102", f"second {what} statement", extra.span,
+                              notes=[Note(f"the first {what} is here", found[0].span)],
+                              suggestion=f"a mission has one {what}: remove one of them"))
+        return found[0] if found else None
+
+    def declare(self, name: sx.Name, kind: str) -> bool:
+        if name.text in RESERVED:
+            self.report(error("E202", f"'{name.text}' is a reserved word and cannot name a {kind}",
+                              name.span, suggestion=f"choose another name, e.g. '{name.text}_'"))
+            return False
+        if name.text == OBSTACLE:
+            self.report(error("E201", f"'{OBSTACLE}' is the built-in region of all '#' cells",
+                              name.span, suggestion="choose another name"))
+            return False
+        previous = self.names.get(name.text)
+        if previous is not None:
+            self.report(error(
+                "E201", f"duplicate name '{name.text}'", name.span,
+                notes=[Note(f"'{name.text}' is first declared here as a {previous.kind}",
+                            previous.span)],
+                suggestion="names must be unique across regions, formations, inputs and "
+                           "defines: rename one of them"))
+            return False
+        self.names[name.text] = _Declared(kind, name.span)
+        return True
+
+    def number(self, n: sx.Number, what: str, *, integer: bool = False) -> float | None:
+        if not math.isfinite(n.value):
+            self.report(error("E405", f"{what} {n.text} is too large to be represented", n.span,
+                              suggestion="use a finite number"))
+            return None
+        if integer and not (n.is_integer or n.value.is_integer()):
+            self.report(error("E406", f"{what} must be a whole number, not {n.text}", n.span))
+            return None
+        return n.value
+
+    # -- the pass ------------------------------------------------------------
+    def run(self) -> Mission | None:
+        name = self.mission_name()
+        self.grid = self.workspace_and_map()
+        self.legend_regions()
+        self.declare_names()
+        self.region_statements()
+        swarm = self.swarm_block()
+        control = self.control_block()
+        self.input_statements()
+        self.formation_statements(swarm)
+        only = self.only_rules()
+        start = self.start_statement(only)
+        assumptions, guarantees = self.clauses()
+        if any(d.is_error for d in self.diagnostics):
+            return None
+        assert self.grid is not None and swarm is not None and start is not None
+        regions = [Region(OBSTACLE, self.grid.obstacles, self.tree.span)]
+        regions += [Region(n, frozenset(c), self.region_spans[n])
+                    for n, c in self.region_cells.items()]
+        return Mission(
+            name=name,
+            file=self.file,
+            source_sha256=hashlib.sha256(self.source_text.encode("utf-8")).hexdigest(),
+            grid=self.grid,
+            regions=tuple(regions),
+            formations=tuple(self.formations.values()),
+            inputs=tuple(self.inputs.values()),
+            only=only,
+            start=start,
+            swarm=swarm,
+            control=control,
+            assumptions=assumptions,
+            guarantees=guarantees,
+        )
+
+    def mission_name(self) -> str:
+        stmt = self.single(sx.MissionStmt, "mission")
+        if stmt is not None:
+            return str(stmt.name.text)
+        stem = self.file.rsplit("/", 1)[-1].removesuffix(".swarm")
+        fallback = "".join(ch if ch.isalnum() or ch == "_" else "_" for ch in stem) or "mission"
+        if fallback[0].isdigit():
+            fallback = "_" + fallback
+        self.report(warning("W101", f"no 'mission' statement: the mission is named '{fallback}' "
+                                    "after its file", Span.point(self.file, 1, 1),
+                            suggestion=f"add 'mission {fallback}' as the first line"))
+        return fallback
+
+    # -- grid ----------------------------------------------------------------
+    def workspace_and_map(self) -> Grid | None:
+        ws = self.single(sx.WorkspaceStmt, "workspace")
+        mp = self.single(sx.MapStmt, "map")
+        if ws is None:
+            self.report(error("E101", "the mission has no 'workspace' statement",
+                              Span.point(self.file, 1, 1),
+                              suggestion="add e.g. 'workspace 5 x 5 cell 1.0' "
+                                         "(columns x rows, metres per cell)"))
+            return None
+        columns = self.number(ws.columns, "the number of columns", integer=True)
+        rows = self.number(ws.rows, "the number of rows", integer=True)
+        size = self.number(ws.cell_size, "the cell size")
+        ok = True
+        for value, node, what in ((columns, ws.columns, "columns"), (rows, ws.rows, "rows"),
+                                  (size, ws.cell_size, "the cell size")):
+            if value is not None and value <= 0:
+                self.report(error("E305", f"{what} must be positive, not {node.text}", node.span))
+                ok = False
+        if columns is None or rows is None or size is None or not ok:
+            return None
+        if columns * rows > MAX_CELLS:
+            self.report(error("E306", f"a {int(columns)} x {int(rows)} grid has "
+                                      f"{int(columns * rows):,} cells; the limit is {MAX_CELLS:,}",
+                              ws.span, suggestion="use larger cells"))
+            return None
+        self.map_stmt = mp
+        obstacles = self.map_obstacles(mp, int(columns), int(rows)) if mp else frozenset()
+        return Grid(int(columns), int(rows), float(size), obstacles)
+
+    def map_obstacles(self, mp: sx.MapStmt, columns: int, rows: int) -> frozenset[Cell]:
+        if len(mp.rows) != rows:
+            self.report(error("E302", f"the map has {len(mp.rows)} rows but the workspace has "
+                                      f"{rows}", mp.span,
+                              suggestion="give one text row per grid row, top row first"))
+        obstacles: set[Cell] = set()
+        for k, row in enumerate(mp.rows):
+            r = len(mp.rows) - 1 - k
+            if len(row.glyphs) != columns:
+                self.report(error("E301", f"map row has {len(row.glyphs)} cells but the "
+                                          f"workspace has {columns} columns", row.span))
+            obstacles.update((c, r) for c, g in enumerate(row.glyphs) if g == "#")
+        return frozenset(obstacles)
+
+    def legend_regions(self) -> None:
+        legend = self.single(sx.LegendStmt, "legend")
+        mp = self.map_stmt
+        glyph_region: dict[str, sx.LegendEntry] = {}
+        for entry in legend.entries if legend else ():
+            glyph = entry.glyph
+            if len(glyph.char) != 1 or glyph.char in ".#":
+                why = ("must be a single character" if len(glyph.char) != 1
+                       else f"'{glyph.char}' already means "
+                            f"{'free space' if glyph.char == '.' else 'obstacle'}")
+                self.report(error("E307", f"legend glyph '{glyph.char}' {why}", glyph.span))
+                continue
+            if glyph.char in glyph_region:
+                self.report(error("E308", f"glyph '{glyph.char}' is given twice in the legend",
+                                  glyph.span, notes=[Note("first given here",
+                                                          glyph_region[glyph.char].span)]))
+                continue
+            glyph_region[glyph.char] = entry
+        seen_regions: dict[str, Span] = {}
+        for glyph, entry in glyph_region.items():
+            if entry.region.text not in seen_regions:
+                if not self.declare(entry.region, "region"):
+                    continue
+                seen_regions[entry.region.text] = entry.region.span
+                self.region_cells[entry.region.text] = set()
+                self.region_spans[entry.region.text] = entry.region.span
+        region_of_glyph = {g: e.region.text for g, e in glyph_region.items()
+                           if e.region.text in self.region_cells}
+        if mp is None or self.grid is None:
+            return
+        used: set[str] = set()
+        for k, row in enumerate(mp.rows):
+            r = len(mp.rows) - 1 - k
+            for c, g in enumerate(row.glyphs):
+                if g in ".#":
+                    continue
+                used.add(g)
+                if g in region_of_glyph:
+                    self.region_cells[region_of_glyph[g]].add((c, r))
+                elif g not in glyph_region:
+                    self.report(error("E303", f"glyph '{g}' is not in the legend",
+                                      row.glyph_span(c),
+                                      suggestion=f"add '{g} = REGION' to the legend, or use '.' "
+                                                 "for free space and '#' for an obstacle"))
+        for g, entry in glyph_region.items():
+            if g not in used:
+                self.report(warning("W301", f"legend glyph '{g}' does not appear in the map",
+                                    entry.glyph.span))
+
+    # -- names ---------------------------------------------------------------
+    def declare_names(self) -> None:
+        self.region_stmts: dict[str, sx.RegionStmt] = {}
+        for stmt in self.tree.statements:
+            if isinstance(stmt, sx.RegionStmt) and self.declare(stmt.name, "region"):
+                self.region_stmts[stmt.name.text] = stmt
+            elif isinstance(stmt, sx.FormationStmt):
+                self.declare(stmt.name, "formation")
+            elif isinstance(stmt, sx.InputStmt):
+                self.declare(stmt.name, "input")
+            elif isinstance(stmt, sx.DefineStmt) and self.declare(stmt.name, "define"):
+                self.defines[stmt.name.text] = stmt
+
+    def region_statements(self) -> None:
+        """Evaluate every `region` statement; forward references allowed, cycles not."""
+        for name in self.region_stmts:
+            self.region_spans[name] = self.region_stmts[name].name.span
+        done: dict[str, set[Cell]] = {}
+        for name in self.region_stmts:
+            self.eval_region_stmt(name, done, [])
+        self.region_cells.update(done)
+
+    def eval_region_stmt(self, name: str, done: dict[str, set[Cell]], path: list[str]) -> set[Cell]:
+        if name in done:
+            return done[name]
+        stmt = self.region_stmts[name]
+        if name in path:
+            self.report(error("E211", f"region '{name}' is defined in terms of itself",
+                              stmt.name.span, notes=[Note(" -> ".join([*path, name]))]))
+            done[name] = set()
+            return done[name]
+        cells = self.eval_region(stmt.expr, done, [*path, name])
+        done[name] = cells
+        return cells
+
+    def all_cells(self) -> set[Cell]:
+        g = self.grid
+        return {(c, r) for c in range(g.columns) for r in range(g.rows)} if g else set()
+
+    def eval_region(self, expr: sx.RegionExpr, done: dict[str, set[Cell]],
+                    path: list[str]) -> set[Cell]:
+        if isinstance(expr, sx.RegionCells):
+            return {cell for ref in expr.cells if (cell := self.cell(ref)) is not None}
+        if isinstance(expr, sx.RegionRect):
+            lo, hi = self.cell(expr.low), self.cell(expr.high)
+            if lo is None or hi is None:
+                return set()
+            return {(c, r) for c in range(min(lo[0], hi[0]), max(lo[0], hi[0]) + 1)
+                    for r in range(min(lo[1], hi[1]), max(lo[1], hi[1]) + 1)}
+        if isinstance(expr, sx.RegionRef):
+            return self.region_ref(expr.name, done, path)
+        if isinstance(expr, sx.RegionUnion):
+            return self.eval_region(expr.left, done, path) | self.eval_region(expr.right, done, path)
+        if isinstance(expr, sx.RegionInter):
+            return self.eval_region(expr.left, done, path) & self.eval_region(expr.right, done, path)
+        return self.all_cells() - self.eval_region(expr.operand, done, path)
+
+    def region_ref(self, name: sx.Name, done: dict[str, set[Cell]], path: list[str]) -> set[Cell]:
+        if name.text == OBSTACLE:
+            return set(self.grid.obstacles) if self.grid else set()
+        if name.text in self.region_stmts:
+            return set(self.eval_region_stmt(name.text, done, path))
+        if name.text in self.region_cells:
+            return set(self.region_cells[name.text])
+        self.unknown(name, "region", self.region_names())
+        return set()
+
+    def region_names(self) -> list[str]:
+        return [OBSTACLE, *self.region_cells, *self.region_stmts]
+
+    def unknown(self, name: sx.Name, kind: str, candidates: Iterable[str]) -> None:
+        declared = self.names.get(name.text)
+        if declared is not None:
+            self.report(error("E203", f"'{name.text}' is a {declared.kind}, not a {kind}",
+                              name.span, notes=[Note("declared here", declared.span)]))
+            return
+        code = {"region": "E203", "formation": "E204"}.get(kind, "E205")
+        self.report(error(code, f"unknown {kind} '{name.text}'", name.span,
+                          suggestion=did_you_mean(name.text, candidates)))
+
+    def cell(self, ref: sx.CellRef) -> Cell | None:
+        c = self.number(ref.column, "a cell column", integer=True)
+        r = self.number(ref.row, "a cell row", integer=True)
+        if c is None or r is None or self.grid is None:
+            return None
+        cell = (int(c), int(r))
+        if not self.grid.contains(cell):
+            self.report(error("E304", f"cell {cell} is outside the {self.grid.columns} x "
+                                      f"{self.grid.rows} grid", ref.span,
+                              suggestion=f"columns run 0..{self.grid.columns - 1} and rows "
+                                         f"0..{self.grid.rows - 1}, (0,0) is the lower-left cell"))
+            return None
+        return cell
+
+    # -- blocks --------------------------------------------------------------
+    def block(self, kind: str, params: Sequence[Param]) -> tuple[dict[str, object], Span | None]:
+        """Values of a `swarm` or `control` block, defaults filled in."""
+        stmts = [s for s in self.statements(sx.BlockStmt) if s.kind == kind]
+        for extra in stmts[1:]:
+            self.report(error("E102", f"second {kind} block", extra.span,
+                              notes=[Note(f"the first {kind} block is here", stmts[0].span)],
+                              suggestion="merge the two blocks"))
+        by_key = {p.key: p for p in params}
+        values: dict[str, object] = {p.key: p.default for p in params}
+        seen: dict[str, Span] = {}
+        for entry in stmts[0].entries if stmts else ():
+            key = entry.key.text
+            if key not in by_key:
+                self.report(error("E103", f"unknown {kind} key '{key}'", entry.key.span,
+                                  suggestion=did_you_mean(key, by_key) or
+                                  f"the {kind} keys are: {', '.join(by_key)}"))
+                continue
+            if key in seen:
+                self.report(error("E104", f"'{key}' is given twice", entry.key.span,
+                                  notes=[Note("first given here", seen[key])]))
+                continue
+            seen[key] = entry.key.span
+            value = self.param_value(by_key[key], entry)
+            if value is not None:
+                values[key] = value
+        return values, stmts[0].span if stmts else None
+
+    def param_value(self, param: Param, entry: sx.BlockEntry) -> float | str | None:
+        value = entry.value
+        if param.kind == "name":
+            if not isinstance(value, sx.Name) or value.text not in param.choices:
+                shown = value.text
+                self.report(error("E105", f"'{param.key}' must be one of "
+                                          f"{', '.join(param.choices)}, not '{shown}'",
+                                  value.span, suggestion=did_you_mean(shown, param.choices)))
+                return None
+            return value.text
+        if not isinstance(value, sx.Number):
+            self.report(error("E105", f"'{param.key}' takes a number, not '{value.text}'",
+                              value.span))
+            return None
+        number = self.number(value, f"'{param.key}'", integer=param.kind == "integer")
+        if number is None:
+            return None
+        assert param.minimum is not None
+        below = number <= param.minimum if param.exclusive else number < param.minimum
+        if below:
+            self.report(error("E404", f"'{param.key}' must be {param.range_text()}, not "
+                                      f"{value.text}", value.span))
+            return None
+        return int(number) if param.kind == "integer" else number
+
+    def swarm_block(self) -> Swarm | None:
+        values, span = self.block("swarm", SWARM_PARAMS)
+        if span is None:
+            self.report(error("E101", "the mission has no 'swarm' block",
+                              Span.point(self.file, 1, 1),
+                              suggestion="add a block 'swarm' ... 'end' with at least "
+                                         "'robots N'"))
+            return None
+        if values["robots"] is None:
+            self.report(error("E101", "the swarm block does not say how many robots", span,
+                              suggestion="add a line 'robots N'"))
+            return None
+        swarm = Swarm(int(values["robots"]), float(values["radius"]),  # type: ignore[arg-type]
+                      float(values["separation"]), float(values["max_speed"]),  # type: ignore[arg-type]
+                      span)
+        if swarm.separation < 2 * swarm.radius:
+            self.report(warning("W401", f"separation {swarm.separation:g} m is less than two robot "
+                                        f"radii ({2 * swarm.radius:g} m): robots may touch", span))
+        return swarm
+
+    def control_block(self) -> Control:
+        values, span = self.block("control", CONTROL_PARAMS)
+        names = {f.name for f in fields(Control)}
+        return Control(**{k: v for k, v in values.items() if k in names}, span=span)  # type: ignore[arg-type]
+
+    # -- inputs, formations, only, start ---------------------------------------
+    def input_statements(self) -> None:
+        for stmt in self.statements(sx.InputStmt):
+            if self.names.get(stmt.name.text, _Declared("", stmt.span)).span != stmt.name.span:
+                continue
+            domain: tuple[fm.Value, ...]
+            if stmt.domain is None:
+                domain = BOOL_DOMAIN
+            else:
+                domain = self.enum_domain(stmt)
+            initial = self.initial_value(stmt, domain)
+            self.inputs[stmt.name.text] = Input(stmt.name.text, domain, initial, stmt.span)
+
+    def enum_domain(self, stmt: sx.InputStmt) -> tuple[str, ...]:
+        values: dict[str, Span] = {}
+        for v in stmt.domain or ():
+            if v.text in values:
+                self.report(error("E201", f"value '{v.text}' is listed twice", v.span,
+                                  notes=[Note("first listed here", values[v.text])]))
+            else:
+                values[v.text] = v.span
+        if len(values) < 2:
+            self.report(warning("W201", f"input '{stmt.name.text}' has only one value: it never "
+                                        "changes", stmt.span))
+        return tuple(values)
+
+    def initial_value(self, stmt: sx.InputStmt, domain: tuple[fm.Value, ...]) -> fm.Value | None:
+        if stmt.initial is None:
+            return None
+        text = stmt.initial.text
+        if domain == BOOL_DOMAIN:
+            if text in ("true", "false"):
+                return text == "true"
+            self.report(error("E212", f"bool input '{stmt.name.text}' cannot start as '{text}'",
+                              stmt.initial.span, suggestion="write 'true' or 'false'"))
+            return None
+        if text not in domain:
+            self.report(error("E212", f"'{text}' is not a value of input '{stmt.name.text}'",
+                              stmt.initial.span,
+                              suggestion=did_you_mean(text, map(str, domain)) or
+                              f"the values are: {', '.join(map(str, domain))}"))
+            return None
+        return text
+
+    def formation_statements(self, swarm: Swarm | None) -> None:
+        for stmt in self.statements(sx.FormationStmt):
+            if self.names.get(stmt.name.text, _Declared("", stmt.span)).span != stmt.name.span:
+                continue
+            offsets = []
+            for p in stmt.offsets:
+                x, y = self.number(p.x, "an offset"), self.number(p.y, "an offset")
+                if x is not None and y is not None:
+                    offsets.append((x, y))
+            if len(offsets) != len(stmt.offsets):
+                continue
+            formation = Formation(stmt.name.text, tuple(offsets), stmt.span)
+            self.formations[stmt.name.text] = formation
+            if swarm is not None:
+                self.check_formation(stmt, formation, swarm)
+        if not self.statements(sx.FormationStmt):
+            self.report(error("E101", "the mission declares no formation",
+                              Span.point(self.file, 1, 1),
+                              suggestion="add e.g. 'formation line = (-0.35, 0) (0, 0) (0.35, 0)'"))
+
+    def check_formation(self, stmt: sx.FormationStmt, f: Formation, swarm: Swarm) -> None:
+        if len(f.offsets) != swarm.robots:
+            self.report(error("E401", f"formation '{f.name}' has {len(f.offsets)} offsets but the "
+                                      f"swarm has {swarm.robots} robots", stmt.span,
+                              notes=[Note("the number of robots is set here", swarm.span)],
+                              suggestion="give one (x, y) offset per robot"))
+            return
+        for (i, a), (j, b) in combinations(enumerate(f.offsets), 2):
+            gap = math.dist(a, b)
+            if gap < swarm.separation - 1e-12:
+                self.report(error(
+                    "E402", f"in formation '{f.name}' robots {i + 1} and {j + 1} are {gap:.3g} m "
+                            f"apart, closer than the separation {swarm.separation:g} m",
+                    replace(stmt.offsets[i].span, end_line=stmt.offsets[j].span.end_line,
+                            end_column=stmt.offsets[j].span.end_column),
+                    notes=[Note("separation is set here", swarm.span)]))
+        cx = sum(x for x, _ in f.offsets) / len(f.offsets)
+        cy = sum(y for _, y in f.offsets) / len(f.offsets)
+        if math.hypot(cx, cy) > 1e-9:
+            self.report(warning(
+                "W402", f"the offsets of formation '{f.name}' are not centred: their mean is "
+                        f"({cx:.4g}, {cy:.4g})",
+                stmt.span,
+                notes=[Note("the controller steers the mean of the robots to the waypoint, so the "
+                            f"robots sit ({-cx:.4g}, {-cy:.4g}) m from where these offsets say")],
+                suggestion="subtract the mean from every offset"))
+
+    def only_rules(self) -> tuple[OnlyRule, ...]:
+        rules = []
+        for stmt in self.statements(sx.OnlyStmt):
+            ok = True
+            for f in stmt.formations:
+                if f.text not in self.formations:
+                    self.unknown(f, "formation", self.formations)
+                    ok = False
+            if stmt.region.text not in self.region_names():
+                self.unknown(stmt.region, "region", self.region_names())
+                ok = False
+            if ok:
+                rules.append(OnlyRule(tuple(f.text for f in stmt.formations), stmt.region.text,
+                                      stmt.span))
+        return tuple(rules)
+
+    def cells_of(self, name: str) -> set[Cell]:
+        if name == OBSTACLE:
+            return set(self.grid.obstacles) if self.grid else set()
+        return self.region_cells.get(name, set())
+
+    def start_statement(self, only: tuple[OnlyRule, ...]) -> Start | None:
+        stmt = self.single(sx.StartStmt, "start")
+        if stmt is None:
+            self.report(error("E101", "the mission has no 'start' statement",
+                              Span.point(self.file, 1, 1),
+                              suggestion="add e.g. 'start home vertical' or 'start (0,0) line'"))
+            return None
+        if isinstance(stmt.where, sx.CellRef):
+            cell = self.cell(stmt.where)
+            cells = [cell] if cell is not None else []
+            if cell is None:
+                return None
+            where_span = stmt.where.span
+        else:
+            if stmt.where.text not in self.region_names():
+                self.unknown(stmt.where, "region", self.region_names())
+                return None
+            cells = sorted(self.cells_of(stmt.where.text))
+            where_span = stmt.where.span
+            if not cells:
+                self.report(error("E503", f"start region '{stmt.where.text}' has no cells",
+                                  where_span))
+                return None
+        if self.grid is not None:
+            blocked = [c for c in cells if c in self.grid.obstacles]
+            if blocked:
+                self.report(error("E501", f"start cell {blocked[0]} is an obstacle", where_span,
+                                  suggestion="start on a free cell"))
+                return None
+        formation = stmt.formation.text
+        if formation not in self.formations:
+            self.unknown(stmt.formation, "formation", self.formations)
+            return None
+        for rule in only:
+            inside = [c for c in cells if c in self.cells_of(rule.region)]
+            if inside and formation not in rule.formations:
+                self.report(error(
+                    "E505", f"the swarm starts in '{rule.region}' in formation '{formation}', "
+                            f"which is not allowed there", stmt.formation.span,
+                    notes=[Note(f"only {', '.join(rule.formations)} may be used in "
+                                f"'{rule.region}'", rule.span)]))
+        return Start(tuple(cells), formation, stmt.span)
+
+    # -- formulas ------------------------------------------------------------
+    def clauses(self) -> tuple[tuple[Clause, ...], tuple[Clause, ...]]:
+        assumptions: list[Clause] = []
+        guarantees: list[Clause] = []
+        for stmt in self.statements(sx.ClauseStmt):
+            resolved = self.resolve_formula(stmt.formula, [])
+            if resolved is None:
+                continue
+            clause = classify(resolved, stmt.role, self.text_of(stmt.formula.span), stmt.span)
+            if isinstance(clause, Diagnostic):
+                self.report(clause)
+            else:
+                (assumptions if stmt.role == "assume" else guarantees).append(clause)
+        for name, stmt in self.defines.items():
+            if name not in self.used_defines:
+                self.resolve_formula(stmt.formula, [name])
+        return tuple(assumptions), tuple(guarantees)
+
+    def text_of(self, span: Span) -> str:
+        """The formula exactly as the user wrote it."""
+        lines = self.source_text.split("\n")[span.line - 1:span.end_line]
+        lines[-1] = lines[-1][:span.end_column - 1]
+        lines[0] = lines[0][span.column - 1:]
+        return "\n".join(lines)
+
+    def resolve_formula(self, f: fm.Formula, expanding: list[str]) -> fm.Formula | None:
+        """Resolve atoms and expand defines; None (with diagnostics) on any unknown name."""
+        self.used_defines |= set(expanding)
+        ok = True
+
+        def leaf(node: fm.Atom | fm.Compare | fm.Const) -> fm.Formula:
+            nonlocal ok
+            if isinstance(node, fm.Const):
+                return node
+            if isinstance(node, fm.Compare):
+                checked = self.compare(node)
+                ok = ok and checked
+                return node
+            resolved = self.atom(node, expanding)
+            if resolved is None:
+                ok = False
+                return node
+            return resolved
+
+        out = fm.map_leaves(f, leaf)
+        return out if ok else None
+
+    def atom(self, node: fm.Atom, expanding: list[str]) -> fm.Formula | None:
+        name = node.name
+        if name == OBSTACLE or name in self.region_cells:
+            return replace(node, kind="region")
+        if name in self.formations:
+            return replace(node, kind="formation")
+        if name in self.inputs:
+            if not self.inputs[name].is_bool:
+                values = self.inputs[name].domain
+                self.report(error("E210", f"'{name}' is an enumerated input, not a bool",
+                                  node.span, suggestion=f"compare it with a value, e.g. "
+                                                        f"'{name} == {values[0]}'"))
+                return None
+            return replace(node, kind="input")
+        if name in self.defines:
+            if name in expanding:
+                self.report(error("E211", f"define '{name}' refers to itself", node.span,
+                                  notes=[Note(" -> ".join([*expanding, name]))]))
+                return None
+            self.used_defines.add(name)
+            return self.resolve_formula(self.defines[name].formula, [*expanding, name])
+        candidates = [OBSTACLE, *self.region_cells, *self.formations, *self.inputs,
+                      *self.defines]
+        self.unknown(sx.Name(name, node.span), "name", candidates)
+        return None
+
+    def compare(self, node: fm.Compare) -> bool:
+        declared = self.inputs.get(node.name)
+        if declared is None:
+            kind = self.names[node.name].kind if node.name in self.names else None
+            if kind:
+                self.report(error("E209", f"only inputs can be compared with a value; "
+                                          f"'{node.name}' is a {kind}", node.span))
+            else:
+                self.unknown(sx.Name(node.name, node.span), "input", self.inputs)
+            return False
+        if declared.is_bool:
+            self.report(error("E208", f"'{node.name}' is a bool input and cannot be compared "
+                                      f"with '{node.value}'", node.span,
+                              suggestion=f"write '{node.name}' or '!{node.name}'"))
+            return False
+        if node.value not in declared.domain:
+            self.report(error("E207", f"'{node.value}' is not a value of input '{node.name}'",
+                              node.value_span,
+                              suggestion=did_you_mean(node.value, map(str, declared.domain)) or
+                              f"the values are: {', '.join(map(str, declared.domain))}"))
+            return False
+        return True
+
+
+# --- GR(1) classification -----------------------------------------------------
+
+def _first(f: fm.Formula, kinds: tuple[type, ...]) -> fm.Formula | None:
+    return next((n for n in fm.walk(f) if isinstance(n, kinds)), None)
+
+
+def classify(f: fm.Formula, role: str, text: str, span: Span) -> Clause | Diagnostic:
+    """Put one assume/guarantee into its GR(1) class, or say which rule it breaks."""
+    if not fm.has_temporal(f):
+        if role == "assume" and any(a.kind in ("region", "formation")
+                                    for a in fm.atoms(f) if isinstance(a, fm.Atom)):
+            return error("E609", "an initial assumption may only constrain inputs", span,
+                         suggestion="the swarm's initial state is set by 'start'; to constrain "
+                                    "the environment at all times write 'assume always ...'")
+        return Clause(ClauseKind.INIT, f, text, span)
+    if isinstance(f, fm.Always) and isinstance(f.operand, fm.Eventually):
+        body = f.operand.operand
+        inner = _first(body, fm.TEMPORAL)
+        if inner is not None:
+            return error("E604", "'always eventually' must be followed by a state formula "
+                                 "(no temporal operator)", inner.span,
+                         notes=[Note("GR(1) liveness is 'always eventually P' with P a condition "
+                                     "on the current step")])
+        return Clause(ClauseKind.LIVENESS, body, text, span)
+    if isinstance(f, fm.Always):
+        return _safety(f.operand, role, text, span)
+    if isinstance(f, fm.Eventually):
+        if isinstance(f.operand, fm.Always):
+            return error("E601", "'eventually always' (persistence) is not GR(1)", f.span,
+                         suggestion="GR(1) can only ask for 'always eventually P' "
+                                    "(P holds infinitely often)")
+        return error("E605", "a lone 'eventually' is not one of the GR(1) forms", f.span,
+                     suggestion="write 'always eventually ...' (it implies 'eventually')")
+    inner = _first(f, fm.TEMPORAL)
+    assert inner is not None
+    if isinstance(inner, fm.Next):
+        return error("E606", "'next' may only appear inside 'always'", inner.span,
+                     suggestion="write 'always (...)' around the whole formula")
+    return error("E605", "a temporal operator under a boolean operator is not one of the GR(1) "
+                         "forms", inner.span,
+                 notes=[Note("each assume/guarantee must be a state formula, 'always P' "
+                             "(P may use 'next' once) or 'always eventually P'")],
+                 suggestion="split the formula into separate assume/guarantee statements")
+
+
+def _safety(body: fm.Formula, role: str, text: str, span: Span) -> Clause | Diagnostic:
+    for node in fm.walk(body):
+        if isinstance(node, fm.Eventually):
+            return error("E605", "'eventually' inside 'always' is not GR(1) unless it is "
+                                 "'always eventually P' on its own (an until/response shape)",
+                         node.span,
+                         notes=[Note("'always (p -> eventually q)' needs an auxiliary variable; "
+                                     "write 'always eventually q' or a stronger safety condition")])
+        if isinstance(node, fm.Always):
+            return error("E608", "'always' inside 'always' is not GR(1)", node.span,
+                         suggestion="'always always P' means 'always P'; remove the inner one")
+        if isinstance(node, fm.Next):
+            nested = _first(node.operand, (fm.Next,))
+            if nested is not None:
+                return error("E602", "'next' inside 'next' is not GR(1): a safety condition "
+                                     "relates one step to the next only", nested.span)
+            if role == "assume":
+                system = [a for a in fm.atoms(node.operand)
+                          if isinstance(a, fm.Atom) and a.kind in ("region", "formation")]
+                if system:
+                    return error(
+                        "E603", f"an assumption cannot say what the swarm does next: "
+                                f"'{system[0].name}' is a {system[0].kind}", system[0].span,
+                        notes=[Note("in an 'assume', 'next' may only apply to inputs")])
+    return Clause(ClauseKind.SAFETY, body, text, span)
