@@ -1,0 +1,255 @@
+"""Mission + strategy -> a standalone Python controller module (or a JSON artifact).
+
+The module is rendered from `templates/controller.py.j2`. It carries the data
+as literal tables and the code of `refine/qp.py` and `runtime.py` verbatim
+(their imports hoisted to the top), so one implementation of the QP and of
+the strategy stepper serves both the library and every generated file.
+
+Nothing from the .swarm file reaches the module except through `repr()` of
+a plain literal, so names such as `__import__` or `class` are inert strings.
+"""
+
+from __future__ import annotations
+
+import ast
+import json
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import jinja2
+
+from swarmspec import __version__
+from swarmspec.mission import Mission
+from swarmspec.strategy import Strategy
+
+PACKAGE = Path(__file__).resolve().parent
+EMBEDDED = (PACKAGE / "refine" / "qp.py", PACKAGE / "runtime.py")
+"""Library files whose code the generated module carries, in this order."""
+
+THIRD_PARTY = frozenset({"numpy", "casadi"})
+LINE_LENGTH = 100
+JSON_FORMAT_VERSION = 1
+
+
+# --- embedding library code ----------------------------------------------------
+
+@dataclass(frozen=True)
+class EmbeddedSource:
+    """A library file split into its top-level imports and the code after them."""
+
+    path: Path
+    imports: tuple[ast.Import | ast.ImportFrom, ...]
+    body: str
+
+
+def embedded_source(path: Path) -> EmbeddedSource:
+    text = path.read_text("utf-8")
+    tree = ast.parse(text)
+    imports = [n for n in tree.body if isinstance(n, (ast.Import, ast.ImportFrom))]
+    last = max((n.end_lineno or n.lineno) for n in imports) if imports else 0
+    body = "\n".join(text.split("\n")[last:]).strip("\n") + "\n"
+    own = tuple(n for n in imports
+                if not (isinstance(n, ast.ImportFrom) and (n.module or "").startswith("swarmspec")))
+    return EmbeddedSource(path, own, body)
+
+
+def _import_block(sources: Iterable[EmbeddedSource]) -> str:
+    """Merged imports in ruff/isort order: stdlib, then third party; plain before from."""
+    plain: dict[str, set[str]] = {}
+    from_names: dict[str, set[str]] = {}
+    for source in sources:
+        for node in source.imports:
+            if isinstance(node, ast.Import):
+                for alias in node.names:
+                    plain.setdefault(alias.name, set()).add(alias.asname or "")
+            else:
+                names = from_names.setdefault(node.module or "", set())
+                names.update(a.name if not a.asname else f"{a.name} as {a.asname}"
+                             for a in node.names)
+
+    def section(third_party: bool) -> list[str]:
+        lines = []
+        for module in sorted(m for m in plain if (m.split(".")[0] in THIRD_PARTY) == third_party):
+            for alias in sorted(plain[module]):
+                lines.append(f"import {module}" + (f" as {alias}" if alias else ""))
+        for module in sorted(m for m in from_names
+                             if (m.split(".")[0] in THIRD_PARTY) == third_party):
+            lines.append(f"from {module} import {', '.join(sorted(from_names[module]))}")
+        return lines
+
+    return "\n".join(section(False)) + "\n\n" + "\n".join(section(True))
+
+
+# --- literals --------------------------------------------------------------------
+
+def literal(value: Any, indent: int = 0) -> str:
+    """Python source for a plain value: one line if it fits, else one item per line."""
+    flat = _flat(value)
+    if indent + len(flat) <= LINE_LENGTH - 1 or not isinstance(value, (dict, list, tuple)):
+        return flat
+    pad = " " * (indent + 4)
+    if isinstance(value, dict):
+        items = [f"{pad}{_flat(k)}: {literal(v, indent + 4)}," for k, v in value.items()]
+        return "{\n" + "\n".join(items) + "\n" + " " * indent + "}"
+    open_, close = ("[", "]") if isinstance(value, list) else ("(", ")")
+    items = [f"{pad}{literal(v, indent + 4)}," for v in value]
+    return open_ + "\n" + "\n".join(items) + "\n" + " " * indent + close
+
+
+def _flat(value: Any) -> str:
+    if isinstance(value, dict):
+        return "{" + ", ".join(f"{_flat(k)}: {_flat(v)}" for k, v in value.items()) + "}"
+    if isinstance(value, list):
+        return "[" + ", ".join(_flat(v) for v in value) + "]"
+    if isinstance(value, tuple):
+        inner = ", ".join(_flat(v) for v in value)
+        return f"({inner},)" if len(value) == 1 else f"({inner})"
+    if isinstance(value, float):
+        return repr(float(value))
+    if isinstance(value, str):
+        return json.dumps(value)  # a JSON string is a valid, ASCII-only Python literal
+    if value is None or isinstance(value, (bool, int)):
+        return repr(value)
+    raise TypeError(f"no literal for {type(value).__name__}")
+
+
+def _rows(rows: Sequence[Sequence[Any]], comment: str = "node") -> str:
+    """A table literal: one row per line, each labelled with its index."""
+    lines = [f"    {_flat(tuple(row))},  # {comment} {k}" for k, row in enumerate(rows)]
+    return "(\n" + "\n".join(lines) + "\n)" if lines else "()"
+
+
+# --- the mission as data ---------------------------------------------------------------
+
+def qp_params(mission: Mission) -> dict[str, Any]:
+    s, c = mission.swarm, mission.control
+    return {
+        "robots": s.robots,
+        "max_speed": s.max_speed,
+        "separation": s.separation,
+        "radius": s.radius,
+        "settle_time": c.settle_time,
+        "mu": c.mu,
+        "goal_tolerance": c.goal_tolerance,
+        "formation_tolerance": c.formation_tolerance,
+        "slack_weight": c.slack_weight,
+        "polygon_sides": c.polygon_sides,
+        "max_barrier_rate": c.max_barrier_rate,
+        "solver": c.solver,
+    }
+
+
+def mission_dict(mission: Mission) -> dict[str, Any]:
+    """The `MISSION` value of the controller contract (JSON-compatible)."""
+    return {
+        "name": mission.name,
+        "grid": {"columns": mission.grid.columns, "rows": mission.grid.rows,
+                 "cell": mission.grid.cell_size},
+        "regions": {r.name: [[c, row] for c, row in sorted(r.cells)] for r in mission.regions},
+        "formations": {f.name: [[x, y] for x, y in f.offsets] for f in mission.formations},
+        "inputs": {i.name: list(i.domain) for i in mission.inputs},
+        "start": {"cells": [[c, r] for c, r in mission.start.cells],
+                  "formation": mission.start.formation},
+        "params": qp_params(mission),
+    }
+
+
+def source_lines(mission: Mission) -> dict[str, int]:
+    """Where each formation and clause of the module came from in the .swarm file."""
+    lines = {f"formation {f.name}": f.span.line for f in mission.formations}
+    for role, clauses in (("assume", mission.assumptions), ("guarantee", mission.guarantees)):
+        for clause in clauses:
+            lines[f"{role} {' '.join(clause.text.split())}"] = clause.span.line
+    return lines
+
+
+@dataclass(frozen=True)
+class Tables:
+    """The strategy flattened into the integer tables of `runtime.Program`."""
+
+    outputs: tuple[tuple[int, int, int], ...]
+    successors: tuple[tuple[int, ...], ...]
+    initial: tuple[tuple[int, int, int, int], ...]
+    valuations: tuple[tuple[object, ...], ...]
+
+
+def tables(mission: Mission, strategy: Strategy) -> Tables:
+    index = {name: k for k, name in enumerate(mission.formation_names)}
+    outputs = tuple((c, r, index[f]) for (c, r), f in strategy.outputs)
+    initial = tuple(sorted((c, r, v, n) for (c, r), v, n in strategy.initial))
+    return Tables(outputs, tuple(tuple(s) for s in strategy.successors), initial,
+                  tuple(tuple(v) for v in strategy.valuations))
+
+
+# --- rendering ---------------------------------------------------------------------------
+
+def _environment() -> jinja2.Environment:
+    env = jinja2.Environment(
+        loader=jinja2.FileSystemLoader(str(PACKAGE / "templates")),
+        undefined=jinja2.StrictUndefined,
+        trim_blocks=True,
+        lstrip_blocks=True,
+        keep_trailing_newline=True,
+        autoescape=False,
+    )
+    env.filters["literal"] = literal
+    env.filters["rows"] = _rows
+    return env
+
+
+def render_module(mission: Mission, strategy: Strategy, *, module_name: str, source_file: str,
+                  command: str) -> str:
+    """The complete text of the controller module (deterministic)."""
+    sources = [embedded_source(p) for p in EMBEDDED]
+    t = tables(mission, strategy)
+    obstacles = tuple(sorted(mission.grid.obstacles))
+    context = {
+        "version": __version__,
+        "module_name": module_name,
+        "source_file": source_file,
+        "source_comment": ascii(source_file)[1:-1],
+        "command_comment": ascii(command)[1:-1],
+        "mission": mission,
+        "mission_name": mission.name,
+        "mission_literal": mission_dict(mission),
+        "source_lines": source_lines(mission),
+        "sha256": mission.source_sha256,
+        "imports": _import_block(sources),
+        "embedded": [(p.path.relative_to(PACKAGE.parent).as_posix(), p.body) for p in sources],
+        "obstacles": obstacles,
+        "formation_names": mission.formation_names,
+        "formation_offsets": tuple(f.offsets for f in mission.formations),
+        "input_names": tuple(i.name for i in mission.inputs),
+        "input_domains": tuple(i.domain for i in mission.inputs),
+        "tables": t,
+        "start_formation": mission.formation_names.index(mission.start.formation),
+        "qp": qp_params(mission),
+        "nodes": len(t.outputs),
+    }
+    return _environment().get_template("controller.py.j2").render(**context)
+
+
+def render_json(mission: Mission, strategy: Strategy, *, source_file: str) -> str:
+    """The strategy and parameters for non-Python consumers (docs/controller-json.md)."""
+    t = tables(mission, strategy)
+    document = {
+        "format": "swarmspec-controller",
+        "format_version": JSON_FORMAT_VERSION,
+        "swarmspec_version": __version__,
+        "source_file": source_file,
+        "source_sha256": mission.source_sha256,
+        "mission": mission_dict(mission),
+        "obstacles": [[c, r] for c, r in sorted(mission.grid.obstacles)],
+        "strategy": {
+            "formations": list(mission.formation_names),
+            "inputs": [i.name for i in mission.inputs],
+            "valuations": [list(v) for v in t.valuations],
+            "outputs": [list(o) for o in t.outputs],
+            "successors": [list(s) for s in t.successors],
+            "initial": [{"cell": [c, r], "valuation": v, "node": n} for c, r, v, n in t.initial],
+            "not_admissible": -1,
+        },
+    }
+    return json.dumps(document, indent=1, sort_keys=True) + "\n"

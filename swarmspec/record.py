@@ -1,0 +1,148 @@
+"""A recorded closed-loop run: what `simulate` writes and `monitor` reads.
+
+Files in a run directory:
+  trajectory.npz  arrays `times` (T,), `positions` (T, r, 2), `velocities` (T, r, 2),
+                  `target_cells` (T, 2), `target_formations` (T,), `valuations` (T,)
+  trajectory.csv  the same, one row per sample, inputs by name
+  word.jsonl      one letter of the abstract word per line (see `Letter`)
+  run.json        metadata: mission, dt, formation and input names, valuations, counters
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from swarmspec.formula import Value
+from swarmspec.mission import Cell
+
+
+@dataclass(frozen=True)
+class Letter:
+    """Letter k of the abstract word: inputs e_k and abstract state s_k.
+
+    `inputs` are the values the controller read when it chose s_k (for k = 0,
+    the inputs given to `reset`); `time_chosen` is when s_k became the
+    target, `time_reached` when the swarm reached it (None if it never did).
+    `props` are the atomic propositions holding at s_k (regions, formation,
+    true bool inputs, `name==value` for enum inputs).
+    """
+
+    step: int
+    inputs: dict[str, Value]
+    cell: Cell
+    formation: str
+    time_chosen: float
+    time_reached: float | None
+    props: tuple[str, ...]
+    assumption_ok: bool = True
+
+    def to_json(self) -> dict[str, object]:
+        d = asdict(self)
+        d["cell"] = list(self.cell)
+        d["props"] = list(self.props)
+        return d
+
+    @staticmethod
+    def from_json(d: dict[str, object]) -> Letter:
+        cell = d["cell"]
+        assert isinstance(cell, list)
+        return Letter(
+            step=int(d["step"]),  # type: ignore[call-overload]
+            inputs=dict(d["inputs"]),  # type: ignore[call-overload]
+            cell=(int(cell[0]), int(cell[1])),
+            formation=str(d["formation"]),
+            time_chosen=float(d["time_chosen"]),  # type: ignore[arg-type]
+            time_reached=None if d["time_reached"] is None else float(d["time_reached"]),  # type: ignore[arg-type]
+            props=tuple(d["props"]),  # type: ignore[arg-type]
+            assumption_ok=bool(d.get("assumption_ok", True)),
+        )
+
+
+@dataclass(frozen=True)
+class Run:
+    mission_file: str
+    source_sha256: str
+    dt: float
+    formation_names: tuple[str, ...]
+    input_names: tuple[str, ...]
+    valuations: tuple[tuple[Value, ...], ...]
+    times: np.ndarray
+    positions: np.ndarray
+    velocities: np.ndarray
+    target_cells: np.ndarray
+    target_formations: np.ndarray
+    valuation_index: np.ndarray
+    word: tuple[Letter, ...]
+    qp_solves: int
+    qp_failures: int
+    assumption_violations: int
+
+    @property
+    def robots(self) -> int:
+        return int(self.positions.shape[1])
+
+    @property
+    def duration(self) -> float:
+        return float(self.times[-1]) if len(self.times) else 0.0
+
+
+def save(run: Run, directory: Path) -> None:
+    directory.mkdir(parents=True, exist_ok=True)
+    np.savez_compressed(
+        directory / "trajectory.npz", times=run.times, positions=run.positions,
+        velocities=run.velocities, target_cells=run.target_cells,
+        target_formations=run.target_formations, valuations=run.valuation_index)
+    _write_csv(run, directory / "trajectory.csv")
+    with (directory / "word.jsonl").open("w", encoding="utf-8") as out:
+        for letter in run.word:
+            out.write(json.dumps(letter.to_json(), sort_keys=True) + "\n")
+    meta = {
+        "mission_file": run.mission_file,
+        "source_sha256": run.source_sha256,
+        "dt": run.dt,
+        "formation_names": list(run.formation_names),
+        "input_names": list(run.input_names),
+        "valuations": [list(v) for v in run.valuations],
+        "qp_solves": run.qp_solves,
+        "qp_failures": run.qp_failures,
+        "assumption_violations": run.assumption_violations,
+    }
+    (directory / "run.json").write_text(json.dumps(meta, indent=1, sort_keys=True) + "\n",
+                                        encoding="utf-8")
+
+
+def _write_csv(run: Run, path: Path) -> None:
+    header = ["time"]
+    for i in range(run.robots):
+        header += [f"x{i}", f"y{i}"]
+    header += ["target_column", "target_row", "target_formation", *run.input_names]
+    with path.open("w", newline="", encoding="utf-8") as out:
+        writer = csv.writer(out)
+        writer.writerow(header)
+        for k, t in enumerate(run.times):
+            values = run.valuations[int(run.valuation_index[k])]
+            row: list[object] = [f"{t:.4f}"]
+            row += [f"{v:.5f}" for v in run.positions[k].reshape(-1)]
+            row += [int(run.target_cells[k][0]), int(run.target_cells[k][1]),
+                    run.formation_names[int(run.target_formations[k])], *values]
+            writer.writerow(row)
+
+
+def load(directory: Path) -> Run:
+    meta = json.loads((directory / "run.json").read_text(encoding="utf-8"))
+    arrays = np.load(directory / "trajectory.npz")
+    word = tuple(Letter.from_json(json.loads(line)) for line in
+                 (directory / "word.jsonl").read_text(encoding="utf-8").splitlines() if line)
+    return Run(
+        mission_file=meta["mission_file"], source_sha256=meta["source_sha256"], dt=meta["dt"],
+        formation_names=tuple(meta["formation_names"]), input_names=tuple(meta["input_names"]),
+        valuations=tuple(tuple(v) for v in meta["valuations"]),
+        times=arrays["times"], positions=arrays["positions"], velocities=arrays["velocities"],
+        target_cells=arrays["target_cells"], target_formations=arrays["target_formations"],
+        valuation_index=arrays["valuations"], word=word, qp_solves=meta["qp_solves"],
+        qp_failures=meta["qp_failures"], assumption_violations=meta["assumption_violations"])

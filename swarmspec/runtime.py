@@ -1,0 +1,254 @@
+"""The controller that runs on the robot: strategy stepper plus refinement QP.
+
+This file is embedded verbatim (everything after its imports) into every
+generated controller module, next to `refine/qp.py`, so it imports only the
+standard library, numpy and casadi (the QP names come from qp.py, which is
+pasted before it). The library runs the very same code by importing the
+generated module; `tests/test_codegen.py` checks that the embedded text is
+identical to this file.
+"""
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+from swarmspec.refine.qp import FormationQp, QpParams, free_box, reached
+
+NOT_ADMISSIBLE = -1
+"""Successor entry for an input valuation that breaks a safety assumption."""
+
+VIOLATION_MODES = ("raise", "hold")
+
+Box = tuple[float, float, float, float]
+"""Obstacle-free box (xmin, ymin, xmax, ymax) for robot centres."""
+
+
+class AssumptionViolation(Exception):  # noqa: N818 (the name is fixed by the controller API)
+    """The inputs broke an assumption of the mission, so no guarantee applies."""
+
+
+@dataclass(frozen=True)
+class Program:
+    """Everything the controller needs, as plain literals.
+
+    Cells are (column, row); a node's output is (column, row, formation index).
+    `successors[node][v]` is the next node when the environment chooses input
+    valuation `v` (an index into `valuations`), or NOT_ADMISSIBLE.
+    """
+
+    name: str
+    columns: int
+    rows: int
+    cell_size: float
+    obstacles: frozenset[tuple[int, int]]
+    formation_names: tuple[str, ...]
+    formation_offsets: tuple[tuple[tuple[float, float], ...], ...]
+    input_names: tuple[str, ...]
+    input_domains: tuple[tuple[object, ...], ...]
+    valuations: tuple[tuple[object, ...], ...]
+    outputs: tuple[tuple[int, int, int], ...]
+    successors: tuple[tuple[int, ...], ...]
+    initial: tuple[tuple[int, int, int, int], ...]
+    start_formation: int
+    qp: Mapping[str, object]
+
+    def center(self, cell: tuple[int, int]) -> tuple[float, float]:
+        return ((cell[0] + 0.5) * self.cell_size, (cell[1] + 0.5) * self.cell_size)
+
+    def is_free(self, cell: tuple[int, int]) -> bool:
+        c, r = cell
+        return 0 <= c < self.columns and 0 <= r < self.rows and cell not in self.obstacles
+
+    def output(self, node: int) -> tuple[tuple[int, int], str]:
+        c, r, f = self.outputs[node]
+        return ((c, r), self.formation_names[f])
+
+
+def _check_value(name: str, value: object, domain: tuple[object, ...]) -> object:
+    if domain == (False, True):
+        if isinstance(value, (bool, np.bool_)):
+            return bool(value)
+        raise ValueError(f"input '{name}' is a bool; got {value!r}")
+    if isinstance(value, str) and value in domain:
+        return value
+    allowed = ", ".join(repr(v) for v in domain)
+    raise ValueError(f"input '{name}' must be one of {allowed}; got {value!r}")
+
+
+class SwarmController:
+    """Feedback law u = k(x) that follows the synthesized strategy.
+
+    Each call of `step` checks whether the swarm has reached the current
+    target (centroid within goal_tolerance of the cell centre and every pair
+    within formation_tolerance of the formation). If so the abstract step is
+    over: the inputs are read, the strategy picks the next target, and the
+    QP steers towards it. Robots are kept inside an obstacle-free box of the
+    current move; the box of a new move takes over once every robot is in it,
+    so the robots are always inside some obstacle-free box.
+    """
+
+    def __init__(self, program: Program, *, on_assumption_violation: str = "raise",
+                 **qp_overrides: object) -> None:
+        if on_assumption_violation not in VIOLATION_MODES:
+            raise ValueError(f"on_assumption_violation must be 'raise' or 'hold'; "
+                             f"got {on_assumption_violation!r}")
+        known = set(QpParams.__dataclass_fields__)
+        unknown = sorted(set(qp_overrides) - known)
+        if unknown:
+            raise ValueError(f"unknown controller option '{unknown[0]}'; the options are "
+                             f"on_assumption_violation, {', '.join(sorted(known))}")
+        self.program = program
+        self.on_assumption_violation = on_assumption_violation
+        self.params = QpParams(**{**program.qp, **qp_overrides})  # type: ignore[arg-type]
+        self.qp = FormationQp(self.params)
+        self.robots = self.params.robots
+        self.stats: dict[str, int] = {}
+        self.violations: list[str] = []
+        """Messages of the assumption violations seen in "hold" mode (the first 100)."""
+        self._clear_stats()
+        self.state: tuple[tuple[int, int], str] | None = None
+        self.target: tuple[tuple[int, int], str] | None = None
+        self.last_qp = None
+        self._node: int | None = None
+        self._box: Box | None = None
+        self._next_box: Box | None = None
+
+    # -- inputs and positions -------------------------------------------------------
+    def _valuation(self, inputs: Mapping[str, object]) -> int:
+        if not isinstance(inputs, Mapping):
+            raise ValueError(f"inputs must be a dict of input name -> value; got "
+                             f"{type(inputs).__name__}")
+        names = self.program.input_names
+        for key in inputs:
+            if key not in names:
+                expected = ", ".join(names) if names else "none"
+                raise ValueError(f"unknown input {key!r}; the mission's inputs are: {expected}")
+        values = []
+        for name, domain in zip(names, self.program.input_domains, strict=True):
+            if name not in inputs:
+                raise ValueError(f"missing input '{name}'")
+            values.append(_check_value(name, inputs[name], domain))
+        return self.program.valuations.index(tuple(values))
+
+    def _positions(self, positions: object) -> np.ndarray:
+        try:
+            x = np.asarray(positions, dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError("positions must be an array of shape (robots, 2)") from None
+        if x.shape != (self.robots, 2):
+            raise ValueError(f"positions must have shape ({self.robots}, 2); got {x.shape}")
+        if not np.all(np.isfinite(x)):
+            raise ValueError("positions must be finite numbers")
+        return x
+
+    def _cell_of(self, point: np.ndarray) -> tuple[int, int]:
+        s = self.program.cell_size
+        return (math.floor(point[0] / s), math.floor(point[1] / s))
+
+    # -- the API --------------------------------------------------------------------
+    def start_positions(self) -> np.ndarray:
+        """The first start cell's centre plus the start formation's offsets."""
+        c, r, _, _ = self.program.initial[0]
+        offsets = np.asarray(self.program.formation_offsets[self.program.start_formation])
+        return np.asarray(self.program.center((c, r))) + offsets
+
+    def reset(self, positions: object, inputs: Mapping[str, object]) -> None:
+        """Set the initial abstract state from the robots' positions and the inputs."""
+        x = self._positions(positions)
+        valuation = self._valuation(inputs)
+        cell = self._cell_of(x.mean(axis=0))
+        starts = sorted({(c, r) for c, r, _, _ in self.program.initial})
+        if cell not in starts:
+            raise ValueError(f"the robots' centroid {tuple(round(v, 3) for v in x.mean(axis=0))}"
+                             f" is in cell {cell}; the mission starts in "
+                             f"{', '.join(map(str, starts))}")
+        self._clear_stats()
+        start = (cell, self.program.formation_names[self.program.start_formation])
+        self.state = self.target = start
+        self._box = self._next_box = self._move_box(cell, cell)
+        self._node = None
+        node = self._initial_node(cell, valuation)
+        if node is None:
+            self._violation(f"initial inputs {dict(inputs)!r} break an assumption")
+            return
+        self._node = node
+
+    def step(self, positions: object, inputs: Mapping[str, object]) -> np.ndarray:
+        """Velocities (robots, 2), each of norm <= max_speed, for the current positions."""
+        if self.target is None:
+            raise ValueError("call reset(positions, inputs) before step()")
+        x = self._positions(positions)
+        valuation = self._valuation(inputs)
+        if self._reached(x):
+            self._advance(valuation)
+        if self._next_box != self._box and self._inside(x, self._next_box):
+            self._box = self._next_box
+        return self._solve(x)
+
+    # -- internals ------------------------------------------------------------------
+    def _clear_stats(self) -> None:
+        self.stats.update(qp_solves=0, qp_failures=0, abstract_steps=0, assumption_violations=0)
+        self.violations.clear()
+
+    def _initial_node(self, cell: tuple[int, int], valuation: int) -> int | None:
+        return next((n for c, r, v, n in self.program.initial
+                     if (c, r) == cell and v == valuation), None)
+
+    def _offsets(self, formation: str) -> np.ndarray:
+        index = self.program.formation_names.index(formation)
+        return np.asarray(self.program.formation_offsets[index], dtype=float)
+
+    def _reached(self, x: np.ndarray) -> bool:
+        assert self.target is not None
+        cell, formation = self.target
+        return reached(x, self.program.center(cell), self._offsets(formation),
+                       self.params.goal_tolerance, self.params.formation_tolerance)
+
+    def _advance(self, valuation: int) -> None:
+        """The abstract step is over: take the strategy's move for these inputs."""
+        assert self.target is not None
+        self.state = self.target
+        if self._node is None:  # held at the start: the initial inputs were not admissible
+            node = self._initial_node(self.state[0], valuation)
+        else:
+            node = self.program.successors[self._node][valuation]
+        if node is None or node == NOT_ADMISSIBLE:
+            shown = dict(zip(self.program.input_names, self.program.valuations[valuation],
+                             strict=True))
+            self._violation(f"inputs {shown!r} break an assumption in state {self.state}")
+            return
+        self.stats["abstract_steps"] += 1
+        self._node = node
+        self.target = self.program.output(node)
+        self._next_box = self._move_box(self.state[0], self.target[0])
+
+    def _violation(self, message: str) -> None:
+        if self.on_assumption_violation == "raise":
+            raise AssumptionViolation(message)
+        self.stats["assumption_violations"] += 1
+        if len(self.violations) < 100:
+            self.violations.append(message)
+
+    def _move_box(self, a: tuple[int, int], b: tuple[int, int]) -> Box:
+        p = self.program
+        return free_box(p.is_free, a, b, p.cell_size, p.columns, p.rows, self.params.radius)
+
+    @staticmethod
+    def _inside(x: np.ndarray, box: Box | None) -> bool:
+        if box is None:
+            return False
+        return bool(np.all((x[:, 0] >= box[0]) & (x[:, 1] >= box[1])
+                           & (x[:, 0] <= box[2]) & (x[:, 1] <= box[3])))
+
+    def _solve(self, x: np.ndarray) -> np.ndarray:
+        assert self.target is not None
+        cell, formation = self.target
+        result = self.qp.solve(x, self.program.center(cell), self._offsets(formation), self._box)
+        self.last_qp = result
+        self.stats["qp_solves"] += 1
+        if not result.ok:
+            self.stats["qp_failures"] += 1
+            return np.zeros((self.robots, 2))
+        return result.u
