@@ -125,7 +125,9 @@ class SourceFile:
     lines: list[str] = field(init=False)
 
     def __post_init__(self) -> None:
-        self.lines = self.text.splitlines()
+        # Split on "\n" only, as the parser counts lines: `str.splitlines` would also break
+        # at form feeds, U+2028 and other characters the parser treats as ordinary ones.
+        self.lines = [line.removesuffix("\r") for line in self.text.split("\n")]
 
     def line(self, number: int) -> str | None:
         if 1 <= number <= len(self.lines):

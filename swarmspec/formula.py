@@ -126,6 +126,17 @@ def map_leaves(f: Formula, fn: Callable[[Atom | Compare | Const], Formula]) -> F
     return fn(f)
 
 
+def depth(f: Formula) -> int:
+    """Nesting depth (a leaf has depth 1). Iterative: formulas may be deeply nested."""
+    deepest = 0
+    stack = [(f, 1)]
+    while stack:
+        node, d = stack.pop()
+        deepest = max(deepest, d)
+        stack.extend((child, d + 1) for child in children(node))
+    return deepest
+
+
 def has_temporal(f: Formula) -> bool:
     return any(isinstance(n, TEMPORAL) for n in walk(f))
 

@@ -40,7 +40,7 @@ def read_source(path: str | Path) -> SourceFile:
         if p.is_dir():
             raise SourceError(f"{path}: is a directory, not a .swarm file")
         if size > MAX_FILE_BYTES:
-            raise SourceError(f"{path}: the file is {size / 1e6:.1f} MB; the limit for a mission "
+            raise SourceError(f"{path}: the file is {size / 2**20:.1f} MB; the limit for a mission "
                               f"is {MAX_FILE_BYTES // (1024 * 1024)} MB")
         data = p.read_bytes()
     except FileNotFoundError:
@@ -58,8 +58,35 @@ def read_source(path: str | Path) -> SourceFile:
     return SourceFile(str(path), text.removeprefix("\ufeff"))
 
 
+def _only_comments(text: str) -> bool:
+    return all(not line.strip() or line.lstrip().startswith("#") for line in text.split("\n"))
+
+
 def analyse(source: SourceFile) -> FrontEndResult:
     """Parse, resolve and lint text already read."""
+    try:
+        return _analyse(source)
+    except RecursionError:
+        # Every known deep shape is rejected with E005 first; this is the last safety net.
+        diag = error("E005", "the file nests expressions too deeply to be analysed",
+                     Span.point(source.name, 1, 1),
+                     suggestion="split deep formulas and long define chains into smaller ones")
+        return FrontEndResult(source, None, (diag,))
+
+
+def _analyse(source: SourceFile) -> FrontEndResult:
+    if len(source.text) > MAX_FILE_BYTES:
+        diag = error("E009", f"the text is {len(source.text) / 2**20:.1f} MB; the limit for a "
+                             f"mission is {MAX_FILE_BYTES // (1024 * 1024)} MB",
+                     Span.point(source.name, 1, 1))
+        return FrontEndResult(source, None, (diag,))
+    if _only_comments(source.text):
+        what = "is empty" if not source.text.strip() else "holds only comments"
+        diag = error("E010", f"the file {what}: there is no mission in it",
+                     Span.point(source.name, 1, 1),
+                     suggestion="a mission needs at least 'workspace', 'map', 'swarm', "
+                                "'formation' and 'start' (see specs/paper_case.swarm)")
+        return FrontEndResult(source, None, (diag,))
     if "\x00" in source.text:
         line = source.text[:source.text.index("\x00")].count("\n") + 1
         diag = error("E006", "the file contains a NUL byte: it does not look like a text file",

@@ -17,6 +17,7 @@ from itertools import combinations
 from swarmspec import formula as fm
 from swarmspec import syntax as sx
 from swarmspec.diagnostics import Diagnostic, Note, Span, error, warning
+from swarmspec.parser import MAX_NESTING
 from swarmspec.mission import (
     OBSTACLE,
     Cell,
@@ -32,6 +33,12 @@ from swarmspec.mission import (
     Start,
     Swarm,
 )
+
+MAX_DEFINE_DEPTH = 50
+"""Longest chain of defines using defines."""
+
+MAX_EXPANDED_NESTING = 2 * MAX_NESTING
+"""Deepest formula accepted once defines are expanded (later stages recurse over it)."""
 
 MAX_CELLS = 1_000_000
 """Largest grid accepted (columns x rows)."""
@@ -75,10 +82,16 @@ CONTROL_PARAMS = (
     Param("slack_weight", Control.slack_weight),
     Param("polygon_sides", Control.polygon_sides, "integer", 3, exclusive=False),
     Param("max_barrier_rate", Control.max_barrier_rate),
-    Param("solver", Control.solver, "name", choices=("qpoases", "osqp", "qrqp")),
+    Param("solver", Control.solver, "name", choices=("daqp", "qpoases", "qrqp", "osqp", "proxqp", "highs")),
 )
 
 BOOL_DOMAIN: tuple[bool, bool] = (False, True)
+
+
+def _g(x: float) -> str:
+    """A short number for messages, never '-0'."""
+    text = f"{x:.4g}"
+    return "0" if text in ("-0", "0") else text
 
 
 def did_you_mean(name: str, candidates: Iterable[str]) -> str | None:
@@ -121,8 +134,18 @@ class _Resolver:
         self.defines: dict[str, sx.DefineStmt] = {}
         self.used_defines: set[str] = set()
         self.map_stmt: sx.MapStmt | None = None
+        self.entry_spans: dict[tuple[str, str], Span] = {}
+        self.too_deep_reported = False
 
     # -- helpers -------------------------------------------------------------
+    @property
+    def robots_span(self) -> Span | None:
+        return self.entry_spans.get(("swarm", "robots"))
+
+    @property
+    def separation_span(self) -> Span | None:
+        return self.entry_spans.get(("swarm", "separation"))
+
     def report(self, diagnostic: Diagnostic) -> None:
         self.diagnostics.append(diagnostic)
 
@@ -270,8 +293,7 @@ class _Resolver:
             glyph = entry.glyph
             if len(glyph.char) != 1 or glyph.char in ".#":
                 why = ("must be a single character" if len(glyph.char) != 1
-                       else f"'{glyph.char}' already means "
-                            f"{'free space' if glyph.char == '.' else 'obstacle'}")
+                       else f"already means {'free space' if glyph.char == '.' else 'obstacle'}")
                 self.report(error("E307", f"legend glyph '{glyph.char}' {why}", glyph.span))
                 continue
             if glyph.char in glyph_region:
@@ -388,8 +410,14 @@ class _Resolver:
                               name.span, notes=[Note("declared here", declared.span)]))
             return
         code = {"region": "E203", "formation": "E204"}.get(kind, "E205")
-        self.report(error(code, f"unknown {kind} '{name.text}'", name.span,
-                          suggestion=did_you_mean(name.text, candidates)))
+        names = sorted(set(candidates))
+        hint = did_you_mean(name.text, names)
+        if hint is None and names and kind != "name":
+            shown = ", ".join(names[:8]) + (", ..." if len(names) > 8 else "")
+            hint = f"the {kind}s are: {shown}"
+        elif hint is None and kind != "name":
+            hint = f"declare the {kind} first"
+        self.report(error(code, f"unknown {kind} '{name.text}'", name.span, suggestion=hint))
 
     def cell(self, ref: sx.CellRef) -> Cell | None:
         c = self.number(ref.column, "a cell column", integer=True)
@@ -428,6 +456,7 @@ class _Resolver:
                                   notes=[Note("first given here", seen[key])]))
                 continue
             seen[key] = entry.key.span
+            self.entry_spans[(kind, key)] = entry.span
             value = self.param_value(by_key[key], entry)
             if value is not None:
                 values[key] = value
@@ -551,27 +580,39 @@ class _Resolver:
         if len(f.offsets) != swarm.robots:
             self.report(error("E401", f"formation '{f.name}' has {len(f.offsets)} offsets but the "
                                       f"swarm has {swarm.robots} robots", stmt.span,
-                              notes=[Note("the number of robots is set here", swarm.span)],
+                              notes=[Note("the number of robots is set here",
+                                          self.robots_span or swarm.span)],
                               suggestion="give one (x, y) offset per robot"))
             return
-        for (i, a), (j, b) in combinations(enumerate(f.offsets), 2):
-            gap = math.dist(a, b)
-            if gap < swarm.separation - 1e-12:
-                self.report(error(
-                    "E402", f"in formation '{f.name}' robots {i + 1} and {j + 1} are {gap:.3g} m "
-                            f"apart, closer than the separation {swarm.separation:g} m",
-                    replace(stmt.offsets[i].span, end_line=stmt.offsets[j].span.end_line,
-                            end_column=stmt.offsets[j].span.end_column),
-                    notes=[Note("separation is set here", swarm.span)]))
+        close = [(math.dist(a, b), i, j) for (i, a), (j, b)
+                 in combinations(enumerate(f.offsets), 2) if math.dist(a, b) < swarm.separation - 1e-12]
+        if close:
+            gap, i, j = min(close)
+            others = len(close) - 1
+            notes = [Note(f"separation is set here ({swarm.separation:g} m)",
+                          self.separation_span) if self.separation_span else
+                     Note(f"the default separation is {swarm.separation:g} m; set 'separation' in "
+                          "the swarm block", swarm.span)]
+            if others:
+                notes.append(Note(f"{others} more pair{'s are' if others > 1 else ' is'} "
+                                  "too close as well"))
+            self.report(error(
+                "E402", f"in formation '{f.name}' robots {i + 1} and {j + 1} are {gap:.3g} m "
+                        f"apart, closer than the separation {swarm.separation:g} m",
+                replace(stmt.offsets[i].span, end_line=stmt.offsets[j].span.end_line,
+                        end_column=stmt.offsets[j].span.end_column),
+                notes=notes, suggestion="spread the offsets, or lower 'separation' in the "
+                                        "swarm block"))
         cx = sum(x for x, _ in f.offsets) / len(f.offsets)
         cy = sum(y for _, y in f.offsets) / len(f.offsets)
         if math.hypot(cx, cy) > 1e-9:
             self.report(warning(
                 "W402", f"the offsets of formation '{f.name}' are not centred: their mean is "
-                        f"({cx:.4g}, {cy:.4g})",
+                        f"({_g(cx)}, {_g(cy)})",
                 stmt.span,
-                notes=[Note("the controller steers the mean of the robots to the waypoint, so the "
-                            f"robots sit ({-cx:.4g}, {-cy:.4g}) m from where these offsets say")],
+                notes=[Note("the controller steers the mean of the robots to the waypoint, so "
+                            f"every robot sits ({_g(-cx)}, {_g(-cy)}) m away from where these "
+                            "offsets place it")],
                 suggestion="subtract the mean from every offset"))
 
     def only_rules(self) -> tuple[OnlyRule, ...]:
@@ -646,6 +687,13 @@ class _Resolver:
             resolved = self.resolve_formula(stmt.formula, [])
             if resolved is None:
                 continue
+            nesting = fm.depth(resolved)
+            if nesting > MAX_EXPANDED_NESTING:
+                self.report(error("E005", f"with its defines expanded this formula is nested "
+                                          f"{nesting} levels deep; the limit is "
+                                          f"{MAX_EXPANDED_NESTING}", stmt.formula.span,
+                                  suggestion="use fewer or smaller defines in it"))
+                continue
             clause = classify(resolved, stmt.role, self.text_of(stmt.formula.span), stmt.span)
             if isinstance(clause, Diagnostic):
                 self.report(clause)
@@ -700,6 +748,15 @@ class _Resolver:
                 return None
             return replace(node, kind="input")
         if name in self.defines:
+            if len(expanding) >= MAX_DEFINE_DEPTH:
+                if self.too_deep_reported:
+                    return None
+                self.too_deep_reported = True
+                self.report(error("E213", f"defines refer to defines more than {MAX_DEFINE_DEPTH} "
+                                          "levels deep", node.span,
+                                  notes=[Note(" -> ".join([*expanding[:3], "...", name]))],
+                                  suggestion="flatten the chain of defines"))
+                return None
             if name in expanding:
                 self.report(error("E211", f"define '{name}' refers to itself", node.span,
                                   notes=[Note(" -> ".join([*expanding, name]))]))
