@@ -126,7 +126,7 @@ class Control:
     slack_weight: float = 10.0
     polygon_sides: int = 16
     max_barrier_rate: float = 20.0
-    solver: str = "qpoases"
+    solver: str = "daqp"
     span: Span | None = None
 
 

@@ -82,7 +82,8 @@ CONTROL_PARAMS = (
     Param("slack_weight", Control.slack_weight),
     Param("polygon_sides", Control.polygon_sides, "integer", 3, exclusive=False),
     Param("max_barrier_rate", Control.max_barrier_rate),
-    Param("solver", Control.solver, "name", choices=("daqp", "qpoases", "qrqp", "osqp", "proxqp", "highs")),
+    Param("solver", Control.solver, "name",
+          choices=("daqp", "qpoases", "qrqp", "osqp", "proxqp", "highs")),
 )
 
 BOOL_DOMAIN: tuple[bool, bool] = (False, True)

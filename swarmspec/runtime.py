@@ -187,6 +187,20 @@ class SwarmController:
             self._box = self._next_box
         return self._solve(x)
 
+    def at_target(self, positions: object) -> bool:
+        """True when the swarm has reached `target`: the next `step` reads the inputs."""
+        return self.target is not None and self._reached(self._positions(positions))
+
+    def admissible_inputs(self) -> list[dict[str, object]]:
+        """Input values the mission's assumptions allow at the next abstract step."""
+        p = self.program
+        if self._node is None:
+            cell = self.state[0] if self.state else None
+            allowed = sorted({v for c, r, v, _ in p.initial if (c, r) == cell})
+        else:
+            allowed = [v for v, n in enumerate(p.successors[self._node]) if n != NOT_ADMISSIBLE]
+        return [dict(zip(p.input_names, p.valuations[v], strict=True)) for v in allowed]
+
     # -- internals ------------------------------------------------------------------
     def _clear_stats(self) -> None:
         self.stats.update(qp_solves=0, qp_failures=0, abstract_steps=0, assumption_violations=0)

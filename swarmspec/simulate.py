@@ -1,0 +1,212 @@
+"""Closed-loop simulation of a generated controller module.
+
+The simulator drives the same artefact a user deploys: it imports the
+compiled module, integrates single integrators x += dt * u, and feeds the
+inputs from an environment that respects the mission's assumptions (a seeded
+random one, or a scenario file). It records a `record.Run`.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import random
+import sys
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from types import ModuleType
+from typing import Protocol
+
+import numpy as np
+
+from swarmspec.formula import Value
+from swarmspec.mission import Mission
+from swarmspec.record import Letter, Run
+
+Inputs = dict[str, Value]
+
+
+class ScenarioError(Exception):
+    """The scenario file is unreadable or malformed (message names file and entry)."""
+
+
+class Environment(Protocol):
+    def initial(self, admissible: Sequence[Inputs]) -> Inputs: ...
+
+    def choose(self, time: float, current: Inputs, admissible: Sequence[Inputs]) -> Inputs: ...
+
+
+def _closest(wanted: Inputs, admissible: Sequence[Inputs]) -> Inputs:
+    """The admissible valuation that changes the fewest inputs (first one on ties)."""
+    return min(admissible, key=lambda v: sum(v[k] != wanted.get(k) for k in v))
+
+
+@dataclass
+class RandomEnvironment:
+    """Picks admissible inputs at random; keeps the current ones with probability `stay`."""
+
+    seed: int = 0
+    stay: float = 0.8
+
+    def __post_init__(self) -> None:
+        self._rng = random.Random(self.seed)
+
+    def initial(self, admissible: Sequence[Inputs]) -> Inputs:
+        return dict(self._rng.choice(list(admissible)))
+
+    def choose(self, time: float, current: Inputs, admissible: Sequence[Inputs]) -> Inputs:
+        if current in admissible and self._rng.random() < self.stay:
+            return current
+        return dict(self._rng.choice(list(admissible)))
+
+
+@dataclass
+class ScenarioEnvironment:
+    """Inputs from a scenario: initial values plus time-stamped events.
+
+    An event `{"time": t, "set": {...}}` takes effect at the first abstract
+    step at or after time t where the assumptions allow it. When the current
+    values are not allowed (an assumption forces a change, e.g. the battery
+    recharges at home), the allowed values closest to them are taken.
+    """
+
+    initial_values: Inputs
+    events: list[tuple[float, Inputs]]
+
+    def initial(self, admissible: Sequence[Inputs]) -> Inputs:
+        return _closest(self.initial_values, admissible)
+
+    def choose(self, time: float, current: Inputs, admissible: Sequence[Inputs]) -> Inputs:
+        if self.events and self.events[0][0] <= time:
+            wanted = {**current, **self.events[0][1]}
+            if wanted in admissible:
+                self.events.pop(0)
+                return wanted
+        return current if current in admissible else _closest(current, admissible)
+
+
+def load_scenario(path: Path, mission: Mission) -> ScenarioEnvironment:
+    """Read a scenario JSON file (format in docs/simulation.md), checking every name."""
+    try:
+        data = json.loads(path.read_text("utf-8"))
+    except OSError as exc:
+        raise ScenarioError(f"{path}: cannot read the scenario ({exc.strerror})") from None
+    except json.JSONDecodeError as exc:
+        raise ScenarioError(f"{path}:{exc.lineno}:{exc.colno}: not valid JSON: {exc.msg}") from None
+    if not isinstance(data, dict):
+        raise ScenarioError(f"{path}: a scenario is a JSON object with 'initial' and 'events'")
+    domains = {i.name: i.domain for i in mission.inputs}
+
+    def values(obj: object, where: str) -> Inputs:
+        if not isinstance(obj, dict):
+            raise ScenarioError(f"{path}: {where} must be an object of input name -> value")
+        for name, value in obj.items():
+            if name not in domains:
+                raise ScenarioError(f"{path}: {where}: unknown input '{name}'; the mission's "
+                                    f"inputs are: {', '.join(domains) or 'none'}")
+            if value not in domains[name] or isinstance(value, bool) != (domains[name] ==
+                                                                         (False, True)):
+                raise ScenarioError(f"{path}: {where}: input '{name}' cannot be {value!r}")
+        return dict(obj)
+
+    initial = values(data.get("initial", {}), "'initial'")
+    defaults = {i.name: (i.initial if i.initial is not None else i.domain[0])
+                for i in mission.inputs}
+    events = []
+    for k, event in enumerate(data.get("events", [])):
+        if not isinstance(event, dict) or not isinstance(event.get("time"), (int, float)):
+            raise ScenarioError(f"{path}: event {k} needs a numeric 'time' and a 'set' object")
+        events.append((float(event["time"]), values(event.get("set"), f"event {k}")))
+    return ScenarioEnvironment({**defaults, **initial}, sorted(events, key=lambda e: e[0]))
+
+
+def load_module(path: Path) -> ModuleType:
+    """Import a generated controller module from its file."""
+    name = f"swarmspec_controller_{abs(hash(path.resolve()))}"
+    spec = importlib.util.spec_from_file_location(name, path)
+    if spec is None or spec.loader is None:
+        raise ImportError(f"cannot import {path}")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+def propositions(mission: Mission, cell: tuple[int, int], formation: str,
+                 inputs: Mapping[str, Value]) -> tuple[str, ...]:
+    """Atomic propositions true in an abstract state under given inputs."""
+    props = [r.name for r in mission.regions if cell in r.cells]
+    props.append(formation)
+    for i in mission.inputs:
+        value = inputs[i.name]
+        if i.is_bool:
+            if value:
+                props.append(i.name)
+        else:
+            props.append(f"{i.name}=={value}")
+    return tuple(sorted(props))
+
+
+def simulate(module: ModuleType, mission: Mission, environment: Environment, *,
+             duration: float, dt: float,
+             progress: Callable[[float], None] | None = None) -> Run:
+    """Run the closed loop for `duration` seconds of simulated time."""
+    ctl = module.Controller(on_assumption_violation="hold")
+    program = module.PROGRAM
+    x = ctl.start_positions()
+    start_cell = (int(program.initial[0][0]), int(program.initial[0][1]))
+    first = [dict(zip(program.input_names, program.valuations[v], strict=True))
+             for c, r, v, _ in program.initial if (c, r) == start_cell]
+    inputs = environment.initial(first)
+    ctl.reset(x, inputs)
+    steps = int(round(duration / dt))
+    r = ctl.robots
+    times = np.arange(steps) * dt
+    positions = np.empty((steps, r, 2))
+    velocities = np.empty((steps, r, 2))
+    target_cells = np.empty((steps, 2), dtype=np.int64)
+    target_formations = np.empty(steps, dtype=np.int64)
+    valuation_index = np.empty(steps, dtype=np.int64)
+    formation_index = {name: k for k, name in enumerate(program.formation_names)}
+    valuation_of = {v: k for k, v in enumerate(program.valuations)}
+    (cell, formation) = ctl.target
+    word = [_letter(mission, 0, inputs, cell, formation, 0.0)]
+    reached_at: list[float | None] = [None]
+    for k in range(steps):
+        t = k * dt
+        if ctl.at_target(x):
+            if reached_at[-1] is None:
+                reached_at[-1] = t
+            inputs = environment.choose(t, inputs, ctl.admissible_inputs())
+        before = ctl.stats["abstract_steps"]
+        u = ctl.step(x, inputs)
+        if ctl.stats["abstract_steps"] != before:
+            (cell, formation) = ctl.target
+            word.append(_letter(mission, len(word), inputs, cell, formation, t))
+            reached_at.append(None)
+        positions[k] = x
+        velocities[k] = u
+        target_cells[k] = ctl.target[0]
+        target_formations[k] = formation_index[ctl.target[1]]
+        valuation_index[k] = valuation_of[tuple(inputs[n] for n in program.input_names)]
+        x = x + dt * u
+        if progress is not None and k % 100 == 0:
+            progress(t)
+    letters = tuple(
+        Letter(l.step, l.inputs, l.cell, l.formation, l.time_chosen, reached, l.props)
+        for l, reached in zip(word, reached_at, strict=True))
+    return Run(
+        mission_file=mission.file, source_sha256=mission.source_sha256, dt=dt,
+        formation_names=tuple(program.formation_names), input_names=tuple(program.input_names),
+        valuations=tuple(tuple(v) for v in program.valuations), times=times,
+        positions=positions, velocities=velocities, target_cells=target_cells,
+        target_formations=target_formations, valuation_index=valuation_index, word=letters,
+        qp_solves=ctl.stats["qp_solves"], qp_failures=ctl.stats["qp_failures"],
+        assumption_violations=ctl.stats["assumption_violations"])
+
+
+def _letter(mission: Mission, step: int, inputs: Inputs, cell: tuple[int, int],
+            formation: str, time: float) -> Letter:
+    return Letter(step, dict(inputs), (int(cell[0]), int(cell[1])), formation, time, None,
+                  propositions(mission, cell, formation, inputs))
