@@ -1,0 +1,64 @@
+"""The pipeline behind `swarmspec compile`: lint -> synthesize -> emit.
+
+Writes nothing unless the mission is valid and realizable; the output is
+byte-identical for the same mission, module name and command.
+"""
+
+from __future__ import annotations
+
+import keyword
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+from swarmspec import codegen
+from swarmspec.mission import Mission
+from swarmspec.strategy import Strategy
+
+IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
+
+
+class ModuleNameError(ValueError):
+    """The requested module name cannot be imported as a Python module."""
+
+
+def check_module_name(name: str) -> str:
+    if not IDENTIFIER.match(name):
+        raise ModuleNameError(f"'{name}' is not a valid Python module name: use letters, digits "
+                              "and '_', not starting with a digit")
+    if keyword.iskeyword(name) or keyword.issoftkeyword(name):
+        raise ModuleNameError(f"'{name}' is a Python keyword, so 'import {name}' would fail; "
+                              f"choose another name with --name (e.g. --name {name}_mission)")
+    return name
+
+
+def default_module_name(mission: Mission) -> str:
+    name = mission.name
+    if keyword.iskeyword(name) or keyword.issoftkeyword(name):
+        return f"{name}_mission"
+    return name
+
+
+def default_output(mission: Mission, module_name: str, fmt: str) -> Path:
+    return Path("build") / f"{module_name}.{'json' if fmt == 'json' else 'py'}"
+
+
+@dataclass(frozen=True)
+class Artifact:
+    path: Path
+    text: str
+    module_name: str
+
+
+def emit(mission: Mission, strategy: Strategy, *, module_name: str, fmt: str,
+         source_file: str, command: str, out: Path) -> Artifact:
+    """Render the controller and write it to `out` (parent folders created)."""
+    if fmt == "json":
+        text = codegen.render_json(mission, strategy, source_file=source_file)
+    else:
+        text = codegen.render_module(mission, strategy, module_name=module_name,
+                                     source_file=source_file, command=command)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    if not out.exists() or out.read_text("utf-8") != text:
+        out.write_text(text, encoding="utf-8")
+    return Artifact(out, text, module_name)
