@@ -197,3 +197,78 @@ def summary(diagnostics: Sequence[Diagnostic]) -> str:
         return f"{n} {word}{'' if n == 1 else 's'}"
 
     return f"{plural(errors, 'error')}, {plural(warnings, 'warning')}"
+
+
+CODES: dict[str, str] = {
+    # E0xx: the text cannot be parsed
+    "E001": "syntax error: an unexpected word, symbol or character",
+    "E002": "the file ends in the middle of a statement",
+    "E003": "a block (map, legend, swarm, control) is not closed by 'end'",
+    "E004": "a statement ends too early: something is missing at the end of the line",
+    "E005": "an expression is nested too deeply (limit MAX_NESTING)",
+    "E006": "the file contains a NUL byte: it is not a text file",
+    "E007": "a line does not start with a statement keyword",
+    "E008": "a parenthesis is opened but never closed",
+    "E009": "the text is larger than the 4 MB limit",
+    "E010": "the file is empty or holds only comments",
+    # E1xx: statements and blocks
+    "E101": "a required statement or block is missing",
+    "E102": "a statement that may appear once appears twice",
+    "E103": "unknown key in a swarm or control block",
+    "E104": "a key is given twice in a block",
+    "E105": "a key has a value of the wrong kind",
+    "W101": "no 'mission' statement: the name is taken from the file name",
+    # E2xx: names
+    "E201": "duplicate name (or a name clashing with the built-in 'obstacle')",
+    "E202": "a reserved word used as a name",
+    "E203": "unknown region, or a name of another kind where a region is expected",
+    "E204": "unknown formation",
+    "E205": "unknown name in a formula",
+    "E207": "a value that is not in the enumerated input's domain",
+    "E208": "a bool input compared with a value",
+    "E209": "something other than an input compared with a value",
+    "E210": "an enumerated input used as a bool",
+    "E211": "a define or region defined in terms of itself",
+    "E212": "an input's initial value is not one of its values",
+    "E213": "defines nested more than MAX_DEFINE_DEPTH deep",
+    "W201": "an enumerated input with a single value",
+    # E3xx: workspace, map and legend
+    "E301": "a map row of the wrong width",
+    "E302": "a map with the wrong number of rows",
+    "E303": "a map glyph that is not in the legend",
+    "E304": "a cell outside the grid",
+    "E305": "a workspace size that is not positive",
+    "E306": "a grid larger than MAX_CELLS cells",
+    "E307": "an invalid legend glyph",
+    "E308": "a glyph given twice in the legend",
+    "W301": "a legend glyph that does not appear in the map",
+    # E4xx: swarm, formations and numbers
+    "E401": "a formation with the wrong number of offsets",
+    "E402": "a formation whose robots are closer than 'separation'",
+    "E404": "a parameter out of range",
+    "E405": "a number too large to be represented",
+    "E406": "a whole number expected",
+    "W401": "'separation' smaller than two robot radii",
+    "W402": "formation offsets that are not centred on the centroid",
+    # E5xx: start and only
+    "E501": "the start is on an obstacle",
+    "E503": "the start region has no cells",
+    "E505": "the start formation is not allowed by an 'only' rule",
+    # E6xx: GR(1)
+    "E601": "'eventually always' (persistence) is not GR(1)",
+    "E602": "'next' nested inside 'next'",
+    "E603": "an assumption says what the swarm does next",
+    "E604": "a temporal operator inside 'always eventually'",
+    "E605": "'eventually' where GR(1) does not allow it (lone, under a boolean, until-like)",
+    "E606": "'next' outside 'always'",
+    "E608": "'always' inside 'always'",
+    "E609": "an initial assumption that constrains the swarm",
+    # W7xx / I7xx: lint
+    "W701": "a region that is declared but never used",
+    "W703": "a region that lies entirely on obstacles",
+    "W704": "a define that is never used",
+    "W705": "a region with no cells",
+    "I701": "a guarantee that holds by construction (the swarm never enters obstacles)",
+    "I702": "a guarantee that is always true",
+}
+"""Every diagnostic code with a one-line description (documented in docs/diagnostics.md)."""

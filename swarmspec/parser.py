@@ -443,8 +443,7 @@ def _known_mistake(token: Token, expected: set[str], text: str,
     value = str(token.value)
     pos = token.start_pos if token.start_pos is not None else -1
     doubled = value in {"&", "|"} and pos > 0 and text[pos - 1] == value
-    if value == "=" and ("EQ" in expected or "NE" in expected or "_NL" in expected
-                         or "RPAR" in expected):
+    if value == "=" and ("EQ" in expected or "NE" in expected or "AMPERSAND" in expected):
         return "to compare an input with a value write '=='"
     if value in {"&&", "||"} or doubled:
         op = value[0]

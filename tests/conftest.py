@@ -1,0 +1,30 @@
+"""Shared test options: `pytest --update-goldens` (or SWARMSPEC_UPDATE_GOLDENS=1)
+rewrites golden files from the current output instead of comparing with them."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def pytest_addoption(parser: pytest.Parser) -> None:
+    parser.addoption("--update-goldens", action="store_true", default=False,
+                     help="rewrite golden files from the current output")
+
+
+@pytest.fixture
+def update_goldens(request: pytest.FixtureRequest) -> bool:
+    """True when golden files should be rewritten rather than compared."""
+    return bool(request.config.getoption("--update-goldens")
+                or os.environ.get("SWARMSPEC_UPDATE_GOLDENS") == "1")
+
+
+@pytest.fixture
+def repo_root(monkeypatch: pytest.MonkeyPatch) -> Path:
+    """The repository root, made the working directory (paths in output are relative)."""
+    monkeypatch.chdir(ROOT)
+    return ROOT
