@@ -1,0 +1,579 @@
+"""Control refinement QP of Sec. III-C (eq. swarm_qp): CBF and fixed-time-CLF formation control.
+
+Self-contained: imports only the standard library, numpy and casadi, so that the text of this
+file can be pasted verbatim into a generated standalone controller module.
+
+For ``r`` single-integrator robots ``x_i' = u_i`` in the plane the decision vector is
+``z = [u_1, ..., u_r, delta1, delta2]`` and the QP is
+
+    min  z^T H z + Q^T z
+    s.t. u_i in the regular polygon inscribed in the disc of radius max_speed,
+         dh_W/dx_c u_c  <= delta1 h_W  - a1 max(0, h_W)^g1  - a2 max(0, h_W)^g2,
+         dh_F/dx_ij u_ij <= delta1 h_F - a1 max(0, h_F)^g1 - a2 max(0, h_F)^g2,
+         dh_D/dx_ij u_ij >= -delta2 h_D,
+         dh_O/dx_i u_i   >= -delta2 h_O,
+         0 <= delta2 <= max_barrier_rate,
+
+with ``h_W = |x_c - w|^2 - d_G^2``, ``h_F = |x_ij - f_ij|^2 - d_F^2``,
+``h_D = |x_ij|^2 - d_O^2`` and ``h_O`` the free-space barriers (a box, optional half-planes and
+optional ellipses).  ``a1 = a2 = mu pi / (2 T_ud)``, ``g1 = 1 + 1/mu``, ``g2 = 1 - 1/mu``.
+
+The QP is built once as a ``casadi.Function`` around ``casadi.conic``; every solve is one call
+through casadi's zero-copy buffer interface.  ``FormationQp.solve`` never raises: on failure it
+returns the stop command ``u = 0`` with ``ok = False`` and a status string.
+"""
+
+import contextlib
+import math
+import os
+import sys
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+QP_SOLVERS = ("daqp", "qpoases", "proxqp", "highs")
+"""Conic solvers that FormationQp accepts (all bundled with the casadi wheel)."""
+
+DEFAULT_QP_SOLVER = "daqp"
+"""Default conic solver; chosen by measurement, see docs/refinement.md."""
+
+INACTIVE_HALFPLANE = (0.0, 0.0, -1.0)
+"""A half-plane slot ``(nx, ny, b)`` that is always satisfied: h = 0 x - (-1) = 1."""
+
+INACTIVE_ELLIPSE = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+"""An ellipse slot ``(ex, ey, p11, p12, p22, side)`` with side 0: never constrains."""
+
+NO_BOX = (0.0, 0.0, 0.0, 0.0, 0.0)
+"""Box parameter (xmin, ymin, xmax, ymax, on) with on = 0: the box rows never constrain."""
+
+
+@dataclass(frozen=True)
+class QpParams:
+    """Parameters of the refinement QP.
+
+    robots: number of robots r.
+    max_speed: u_max in m/s; every command satisfies |u_i| <= u_max.
+    separation: d_O, the minimum centre-to-centre distance between two robots, in m.
+    radius: robot radius in m (used by the obstacle helpers, not by the QP itself).
+    settle_time: T_ud in s, the fixed-time convergence bound.
+    mu: fixed-time CLF exponent parameter, mu > 1.
+    goal_tolerance: d_G in m, tolerance of the centroid around the waypoint.
+    formation_tolerance: d_F in m, tolerance of every relative displacement x_ij around f_ij.
+    slack_weight: w_delta1, linear cost on delta1 (pushes delta1 below zero).
+    polygon_sides: sides of the regular polygon inscribed in the speed disc.
+    max_barrier_rate: upper bound on delta2 in 1/s.
+    solver: one of QP_SOLVERS.
+    pairs: "all" (every pair i<j) or "local" (see docs/refinement.md).
+    local_radius: in "local" mode, only pairs closer than this get a collision CBF; None
+        means separation + 2 * max_speed * 0.02 (no collision for control steps <= 20 ms).
+    local_pairs: in "local" mode, number of collision CBF slots; None means 3 r.  A solve
+        with more pairs than slots inside local_radius fails (status says so).
+    halfplanes: number of extra half-plane slots applied to every robot.
+    ellipses: number of ellipse slots applied to every robot.
+    input_weight, delta1_weight, delta2_weight: diagonal entries of H.
+    tolerance: feasibility tolerance used to accept a solution (scaled by 1 + |bound|).
+    """
+
+    robots: int
+    max_speed: float
+    separation: float
+    radius: float = 0.0
+    settle_time: float = 4.0
+    mu: float = 1.5
+    goal_tolerance: float = 0.15
+    formation_tolerance: float = 0.05
+    slack_weight: float = 10.0
+    polygon_sides: int = 16
+    max_barrier_rate: float = 20.0
+    solver: str = DEFAULT_QP_SOLVER
+    pairs: str = "all"
+    local_radius: float | None = None
+    local_pairs: int | None = None
+    halfplanes: int = 0
+    ellipses: int = 0
+    input_weight: float = 1.0
+    delta1_weight: float = 1.0
+    delta2_weight: float = 0.01
+    tolerance: float = 1.0e-6
+
+    def validate(self) -> None:
+        """Raise ValueError when a parameter is out of range."""
+        if self.robots < 1:
+            raise ValueError("robots must be >= 1")
+        positive = ("max_speed", "settle_time", "goal_tolerance", "formation_tolerance",
+                    "max_barrier_rate", "input_weight", "delta1_weight", "delta2_weight",
+                    "tolerance")
+        for name in positive:
+            if not getattr(self, name) > 0.0:
+                raise ValueError(f"{name} must be > 0")
+        if self.separation < 0.0 or self.radius < 0.0 or self.slack_weight < 0.0:
+            raise ValueError("separation, radius and slack_weight must be >= 0")
+        if not self.mu > 1.0:
+            raise ValueError("mu must be > 1")
+        if self.polygon_sides < 3:
+            raise ValueError("polygon_sides must be >= 3")
+        if self.solver not in QP_SOLVERS:
+            raise ValueError(f"solver must be one of {QP_SOLVERS}")
+        if self.pairs not in ("all", "local"):
+            raise ValueError("pairs must be 'all' or 'local'")
+        if self.halfplanes < 0 or self.ellipses < 0:
+            raise ValueError("halfplanes and ellipses must be >= 0")
+        if self.local_pairs is not None and self.local_pairs < 1:
+            raise ValueError("local_pairs must be >= 1")
+
+    @property
+    def clf_gain(self) -> float:
+        """a1 = a2 = mu pi / (2 T_ud)."""
+        return self.mu * math.pi / (2.0 * self.settle_time)
+
+    @property
+    def clf_exponents(self) -> tuple[float, float]:
+        """(g1, g2) = (1 + 1/mu, 1 - 1/mu)."""
+        return 1.0 + 1.0 / self.mu, 1.0 - 1.0 / self.mu
+
+    @property
+    def collision_radius(self) -> float:
+        """Distance beyond which a pair is dropped from the collision CBF in "local" mode."""
+        if self.local_radius is not None:
+            return self.local_radius
+        return self.separation + 2.0 * self.max_speed * 0.02
+
+
+@dataclass(frozen=True)
+class QpResult:
+    """Outcome of one QP solve.
+
+    u: (r, 2) commands, |u_i| <= max_speed always (zeros when ok is False).
+    delta1, delta2: slack values (nan when ok is False).
+    ok: True when the solver succeeded and the solution passed the validity check.
+    status: "ok" or a short reason for the failure.
+    violation: largest scaled constraint violation of the solver's answer.
+    """
+
+    u: np.ndarray
+    delta1: float
+    delta2: float
+    ok: bool
+    status: str
+    violation: float
+
+
+def formation_pairs(robots: int, pairs: str = "all") -> list[tuple[int, int]]:
+    """Pairs (i, j), i < j, that carry a formation CLF: all pairs, or a star around robot 0."""
+    if pairs == "local":
+        return [(0, j) for j in range(1, robots)]
+    return [(i, j) for i in range(robots) for j in range(i + 1, robots)]
+
+
+def reached(positions: np.ndarray, waypoint: Sequence[float], offsets: np.ndarray,
+            goal_tolerance: float, formation_tolerance: float) -> bool:
+    """True when the centroid is within goal_tolerance of waypoint and every pair i<j has
+    |x_ij - f_ij| <= formation_tolerance, with f_ij = offsets_i - offsets_j."""
+    x = np.asarray(positions, dtype=float).reshape(-1, 2)
+    f = np.asarray(offsets, dtype=float).reshape(-1, 2)
+    w = np.asarray(waypoint, dtype=float).reshape(2)
+    if np.linalg.norm(x.mean(axis=0) - w) > goal_tolerance:
+        return False
+    e = x - f
+    d = e[:, None, :] - e[None, :, :]
+    return bool(np.all(np.hypot(d[..., 0], d[..., 1]) <= formation_tolerance))
+
+
+def free_box(cells_free_fn: Callable[[tuple[int, int]], bool], cell_from: tuple[int, int],
+             cell_to: tuple[int, int], cell_size: float, columns: int, rows: int,
+             radius: float, grow: int = 1) -> tuple[float, float, float, float]:
+    """Obstacle-free box (xmin, ymin, xmax, ymax) for robot centres during the move
+    cell_from -> cell_to.
+
+    Cells are (column, row) with (0, 0) lower left.  The box starts as the bounding box of the
+    two cells (every cell in it must be free; true for a stay or a 4-neighbour move between free
+    cells), then each side is pushed out by one cell, up to ``grow`` times, while the whole strip
+    of cells beyond that side is inside the grid and free.  Finally it is shrunk by ``radius``
+    so that a robot whose centre is in the box does not touch an obstacle cell or the wall.
+    Raises ValueError if the starting box contains a blocked cell.
+    """
+    c0, c1 = min(cell_from[0], cell_to[0]), max(cell_from[0], cell_to[0])
+    r0, r1 = min(cell_from[1], cell_to[1]), max(cell_from[1], cell_to[1])
+
+    def strip_free(cs: range, rs: range) -> bool:
+        return all(0 <= c < columns and 0 <= r < rows and cells_free_fn((c, r))
+                   for c in cs for r in rs)
+
+    if not strip_free(range(c0, c1 + 1), range(r0, r1 + 1)):
+        raise ValueError(f"box of cells {cell_from} and {cell_to} is not obstacle-free")
+    for _ in range(max(0, grow)):
+        if strip_free(range(c0 - 1, c0), range(r0, r1 + 1)):
+            c0 -= 1
+        if strip_free(range(c1 + 1, c1 + 2), range(r0, r1 + 1)):
+            c1 += 1
+        if strip_free(range(c0, c1 + 1), range(r0 - 1, r0)):
+            r0 -= 1
+        if strip_free(range(c0, c1 + 1), range(r1 + 1, r1 + 2)):
+            r1 += 1
+    return (c0 * cell_size + radius, r0 * cell_size + radius,
+            (c1 + 1) * cell_size - radius, (r1 + 1) * cell_size - radius)
+
+
+def box_halfplanes(box: Sequence[float]) -> list[tuple[float, float, float]]:
+    """The four half-planes (nx, ny, b), h = n.x - b >= 0, of box (xmin, ymin, xmax, ymax)."""
+    xmin, ymin, xmax, ymax = box
+    return [(1.0, 0.0, xmin), (0.0, 1.0, ymin), (-1.0, 0.0, -xmax), (0.0, -1.0, -ymax)]
+
+
+def disc_obstacle(center: Sequence[float], obstacle_radius: float,
+                  robot_radius: float = 0.0) -> tuple[float, float, float, float, float, float]:
+    """Ellipse slot keeping robot centres outside the disc inflated by robot_radius:
+    h = (x - eta)^T P (x - eta) - 1 >= 0 with P = I / rho^2."""
+    p = 1.0 / (obstacle_radius + robot_radius) ** 2
+    return (float(center[0]), float(center[1]), p, 0.0, p, 1.0)
+
+
+def ellipse_region(center: Sequence[float], matrix: np.ndarray,
+                   inside: bool = True) -> tuple[float, float, float, float, float, float]:
+    """Ellipse slot for E = {x : (x - eta)^T P (x - eta) <= 1}: inside=True keeps robots in E
+    (the paper's h_O = 1 - (x - eta)^T P (x - eta)), inside=False keeps them out of E."""
+    p = np.asarray(matrix, dtype=float).reshape(2, 2)
+    return (float(center[0]), float(center[1]), float(p[0, 0]),
+            0.5 * float(p[0, 1] + p[1, 0]), float(p[1, 1]), -1.0 if inside else 1.0)
+
+
+@contextlib.contextmanager
+def _quiet_stdout() -> Iterator[None]:
+    """Silence C-level stdout (qpOASES prints a banner whenever it allocates a solver)."""
+    try:
+        sys.stdout.flush()
+        fd = sys.stdout.fileno()
+    except (AttributeError, OSError, ValueError):
+        fd = 1
+    saved = None
+    try:
+        saved = os.dup(fd)
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, fd)
+        os.close(devnull)
+    except OSError:
+        saved = None
+    try:
+        yield
+    finally:
+        if saved is not None:
+            os.dup2(saved, fd)
+            os.close(saved)
+
+
+def _solver_options(solver: str) -> dict:
+    """Silent, non-raising options for each conic solver."""
+    base: dict = {"error_on_fail": False}
+    if solver == "qpoases":
+        base.update({"printLevel": "none", "sparse": False})
+    elif solver == "daqp":
+        base.update({"daqp": {"primal_tol": 1e-7}})
+    elif solver == "proxqp":
+        base.update({"proxqp": {"eps_abs": 1e-9}})
+    elif solver == "highs":
+        base.update({"highs": {"output_flag": False}})
+    return base
+
+
+class FormationQp:
+    """The refinement QP for one swarm, built once; ``solve`` is called every control step.
+
+    Attributes: params, function (the casadi Function (x, w, offsets, box, halfplanes,
+    ellipses[, pair_select]) -> (u, delta1, delta2, violation)), calls, failures.
+    """
+
+    def __init__(self, params: QpParams) -> None:
+        params.validate()
+        self.params = params
+        r = params.robots
+        self._r = r
+        self._form_pairs = formation_pairs(r, params.pairs)
+        self._local = params.pairs == "local" and r > 1
+        all_pairs = [(i, j) for i in range(r) for j in range(i + 1, r)]
+        if self._local:
+            slots = params.local_pairs if params.local_pairs is not None else 3 * r
+            self._slots = min(slots, len(all_pairs))
+        else:
+            self._slots = len(all_pairs)
+        self._iu, self._ju = np.triu_indices(r, 1)
+        self.function = self._build()
+        self._arg_arrays = [np.zeros(self.function.size1_in(k))
+                            for k in range(self.function.n_in())]
+        self._res_arrays = [np.zeros(self.function.size1_out(k))
+                            for k in range(self.function.n_out())]
+        self._x, self._w, self._f, self._box, self._hp, self._el = self._arg_arrays[:6]
+        self._box[:] = NO_BOX
+        for k in range(params.halfplanes):
+            self._hp[3 * k:3 * k + 3] = INACTIVE_HALFPLANE
+        self._new_buffer()
+        self.calls = 0
+        self.failures = 0
+
+    # -- construction -------------------------------------------------------------------
+    def _build(self) -> ca.Function:
+        p = self.params
+        r = self._r
+        nu = 2 * r
+        nz = nu + 2
+        i_d1, i_d2 = nu, nu + 1
+        x = ca.SX.sym("x", nu)
+        w = ca.SX.sym("w", 2)
+        off = ca.SX.sym("offsets", nu)
+        box = ca.SX.sym("box", 5)
+        hp = ca.SX.sym("halfplanes", 3 * p.halfplanes)
+        el = ca.SX.sym("ellipses", 6 * p.ellipses)
+        inputs = [x, w, off, box, hp, el]
+        names = ["x", "w", "offsets", "box", "halfplanes", "ellipses"]
+        if self._local:
+            sel = ca.SX.sym("pair_select", self._slots * r)
+            inputs.append(sel)
+            names.append("pair_select")
+        a = p.clf_gain
+        g1, g2 = p.clf_exponents
+        rows: list[int] = []
+        cols: list[int] = []
+        vals: list[ca.SX] = []
+        lba: list[ca.SX | float] = []
+        uba: list[ca.SX | float] = []
+        m = 0
+
+        def entry(col: int, val: ca.SX | float) -> None:
+            rows.append(m)
+            cols.append(col)
+            vals.append(val)
+
+        def clf_rhs(h: ca.SX) -> ca.SX:
+            hp_ = ca.fmax(0, h)
+            return -a * hp_ ** g1 - a * hp_ ** g2
+
+        inf = ca.inf
+        # speed polygon: cos(t_k) u_x + sin(t_k) u_y <= u_max cos(pi/n)
+        n_sides = p.polygon_sides
+        apothem = p.max_speed * math.cos(math.pi / n_sides)
+        for i in range(r):
+            for k in range(n_sides):
+                t = 2.0 * math.pi * k / n_sides
+                entry(2 * i, math.cos(t))
+                entry(2 * i + 1, math.sin(t))
+                lba.append(-inf)
+                uba.append(apothem)
+                m += 1
+        # centroid CLF
+        xc = ca.vertcat(ca.sum1(x[0::2]), ca.sum1(x[1::2])) / r
+        ew = xc - w
+        hw = ca.sumsqr(ew) - p.goal_tolerance ** 2
+        for i in range(r):
+            entry(2 * i, 2.0 * ew[0] / r)
+            entry(2 * i + 1, 2.0 * ew[1] / r)
+        entry(i_d1, -hw)
+        lba.append(-inf)
+        uba.append(clf_rhs(hw))
+        m += 1
+        # formation CLF
+        d_f = p.formation_tolerance / (2.0 if self._local else 1.0)
+        for i, j in self._form_pairs:
+            e = x[2 * i:2 * i + 2] - x[2 * j:2 * j + 2] - (off[2 * i:2 * i + 2]
+                                                           - off[2 * j:2 * j + 2])
+            h = ca.sumsqr(e) - d_f ** 2
+            entry(2 * i, 2.0 * e[0])
+            entry(2 * i + 1, 2.0 * e[1])
+            entry(2 * j, -2.0 * e[0])
+            entry(2 * j + 1, -2.0 * e[1])
+            entry(i_d1, -h)
+            lba.append(-inf)
+            uba.append(clf_rhs(h))
+            m += 1
+        # inter-robot collision CBF
+        d_o2 = p.separation ** 2
+        if self._local:
+            xs = ca.reshape(x, 2, r)  # column i = robot i
+            for k in range(self._slots):
+                s = sel[k * r:(k + 1) * r]  # +1 at i, -1 at j
+                dx = ca.mtimes(xs, s)
+                h = ca.sumsqr(dx)
+                for i in range(r):
+                    entry(2 * i, 2.0 * dx[0] * s[i])
+                    entry(2 * i + 1, 2.0 * dx[1] * s[i])
+                entry(i_d2, h - d_o2 * ca.sumsqr(s) / 2.0)
+                lba.append(0.0)
+                uba.append(inf)
+                m += 1
+        else:
+            for i in range(r):
+                for j in range(i + 1, r):
+                    dx = x[2 * i:2 * i + 2] - x[2 * j:2 * j + 2]
+                    h = ca.sumsqr(dx) - d_o2
+                    entry(2 * i, 2.0 * dx[0])
+                    entry(2 * i + 1, 2.0 * dx[1])
+                    entry(2 * j, -2.0 * dx[0])
+                    entry(2 * j + 1, -2.0 * dx[1])
+                    entry(i_d2, h)
+                    lba.append(0.0)
+                    uba.append(inf)
+                    m += 1
+        # free-space CBFs, per robot: box walls, extra half-planes, ellipses
+        for i in range(r):
+            xi = x[2 * i:2 * i + 2]
+            on = box[4]  # 1: box active, 0: rows read 0 u + 1 delta2 >= 0
+            for k, sign in ((0, 1.0), (1, 1.0), (0, -1.0), (1, -1.0)):
+                bound = box[k] if sign > 0 else box[k + 2]
+                entry(2 * i + k, sign * on)
+                entry(i_d2, on * sign * (xi[k] - bound) + (1.0 - on))
+                lba.append(0.0)
+                uba.append(inf)
+                m += 1
+            for k in range(p.halfplanes):
+                nx, ny, b = hp[3 * k], hp[3 * k + 1], hp[3 * k + 2]
+                entry(2 * i, nx)
+                entry(2 * i + 1, ny)
+                entry(i_d2, nx * xi[0] + ny * xi[1] - b)
+                lba.append(0.0)
+                uba.append(inf)
+                m += 1
+            for k in range(p.ellipses):
+                eta = el[6 * k:6 * k + 2]
+                pm = ca.vertcat(ca.horzcat(el[6 * k + 2], el[6 * k + 3]),
+                                ca.horzcat(el[6 * k + 3], el[6 * k + 4]))
+                side = el[6 * k + 5]
+                d = xi - eta
+                pd = ca.mtimes(pm, d)
+                h = side * (ca.dot(d, pd) - 1.0)
+                entry(2 * i, 2.0 * side * pd[0])
+                entry(2 * i + 1, 2.0 * side * pd[1])
+                entry(i_d2, h)
+                lba.append(0.0)
+                uba.append(inf)
+                m += 1
+        amat = ca.SX.triplet(rows, cols, ca.vertcat(*vals), m, nz)
+        lba_v = ca.vertcat(*lba)
+        uba_v = ca.vertcat(*uba)
+        hdiag = [2.0 * p.input_weight] * nu + [2.0 * p.delta1_weight, 2.0 * p.delta2_weight]
+        hmat = ca.DM(ca.Sparsity.diag(nz), hdiag)  # conic minimises 1/2 z'Hz, paper z'Hz
+        qvec = ca.DM.zeros(nz)
+        qvec[i_d1] = p.slack_weight
+        lbx = ca.DM([-p.max_speed] * nu + [-inf, 0.0])
+        ubx = ca.DM([p.max_speed] * nu + [inf, p.max_barrier_rate])
+        data = ca.Function("swarm_qp_data", inputs, [amat, lba_v, uba_v])
+        with _quiet_stdout():
+            self._conic = ca.conic("swarm_qp_conic", p.solver,
+                                   {"h": hmat.sparsity(), "a": amat.sparsity()},
+                                   _solver_options(p.solver))
+        mx_in = [ca.MX.sym(n, s.sparsity()) for n, s in zip(names, inputs, strict=True)]
+        a_mx, lba_mx, uba_mx = data(*mx_in)
+        sol = self._conic(h=hmat, g=qvec, a=a_mx, lba=lba_mx, uba=uba_mx, lbx=lbx, ubx=ubx)
+        z = sol["x"]
+        az = ca.mtimes(a_mx, z)
+        viol = ca.mmax(ca.vertcat(
+            (lba_mx - az) / (1.0 + ca.fabs(lba_mx)), (az - uba_mx) / (1.0 + ca.fabs(uba_mx)),
+            (lbx - z) / (1.0 + ca.fabs(lbx)), (z - ubx) / (1.0 + ca.fabs(ubx))))
+        self.constraint_count = m
+        return ca.Function("swarm_qp", mx_in, [z[:nu], z[i_d1], z[i_d2], viol], names,
+                           ["u", "delta1", "delta2", "violation"])
+
+    def _new_buffer(self) -> None:
+        """(Re)allocate solver memory; one warm-up call absorbs qpOASES' banner."""
+        buf, ev = self.function.buffer()
+        for k, arr in enumerate(self._arg_arrays):
+            buf.set_arg(k, memoryview(arr))
+        for k, arr in enumerate(self._res_arrays):
+            buf.set_res(k, memoryview(arr))
+        self._buf, self._eval = buf, ev
+        if self.params.solver == "qpoases":
+            saved = [arr.copy() for arr in self._arg_arrays]
+            self._x[:] = np.arange(self._x.size) * 10.0  # a harmless, feasible problem
+            with _quiet_stdout():
+                ev()
+            for arr, old in zip(self._arg_arrays, saved, strict=True):
+                arr[:] = old
+
+    # -- solving ------------------------------------------------------------------------
+    def _select_pairs(self, x: np.ndarray) -> int:
+        """Local mode: put every pair closer than collision_radius into a collision slot.
+
+        Returns the number of such pairs; when it exceeds the slot count nothing is written
+        and the caller reports a failure (a dropped close pair could collide)."""
+        r = self._r
+        d2 = np.sum((x[self._iu] - x[self._ju]) ** 2, axis=1)
+        idx = np.flatnonzero(d2 <= self.params.collision_radius ** 2)
+        if idx.size > self._slots:
+            return int(idx.size)
+        sel = self._arg_arrays[6]
+        sel[:] = 0.0
+        base = np.arange(idx.size) * r
+        sel[base + self._iu[idx]] = 1.0
+        sel[base + self._ju[idx]] = -1.0
+        return int(idx.size)
+
+    def solve(self, positions: np.ndarray, waypoint: Sequence[float], offsets: np.ndarray,
+              free_box: Sequence[float] | None = None,
+              halfplanes: Sequence[Sequence[float]] | None = None,
+              ellipses: Sequence[Sequence[float]] | None = None) -> QpResult:
+        """One control step.  positions, offsets: (r, 2); waypoint: (x, y); free_box:
+        (xmin, ymin, xmax, ymax) for robot centres or None; halfplanes: up to params.halfplanes
+        rows (nx, ny, b); ellipses: up to params.ellipses rows (ex, ey, p11, p12, p22, side).
+        Never raises; on failure returns u = 0 and ok = False."""
+        self.calls += 1
+        try:
+            np.copyto(self._x, np.asarray(positions, dtype=float).reshape(-1))
+            np.copyto(self._w, np.asarray(waypoint, dtype=float).reshape(-1))
+            np.copyto(self._f, np.asarray(offsets, dtype=float).reshape(-1))
+            if free_box is None:
+                self._box[:] = NO_BOX
+            else:
+                self._box[:4] = np.asarray(free_box, dtype=float).reshape(4)
+                self._box[4] = 1.0
+            self._fill_slots(self._hp, halfplanes, 3, INACTIVE_HALFPLANE)
+            self._fill_slots(self._el, ellipses, 6, INACTIVE_ELLIPSE)
+            if not (np.all(np.isfinite(self._x)) and np.all(np.isfinite(self._w))
+                    and np.all(np.isfinite(self._f))):
+                return self._fail("non-finite input", math.nan)
+            if self._local:
+                needed = self._select_pairs(self._x.reshape(-1, 2))
+                if needed > self._slots:
+                    return self._fail(f"local pairs exhausted: {needed} pairs within "
+                                      f"local_radius, {self._slots} slots", math.nan)
+            self._eval()
+        except Exception as exc:  # noqa: BLE001 - the controller must never crash here
+            return self._fail(f"error: {type(exc).__name__}: {exc}", math.nan)
+        u_flat, d1, d2, viol = self._res_arrays
+        violation = float(viol[0])
+        try:
+            stats = self._buf.stats()
+            success = bool(stats.get("success", True))
+            status = str(stats.get("return_status", ""))
+        except Exception:  # noqa: BLE001
+            success, status = True, ""
+        if not success:
+            return self._fail(f"solver: {status or 'failed'}", violation)
+        if not (np.all(np.isfinite(u_flat)) and math.isfinite(d1[0]) and math.isfinite(d2[0])
+                and math.isfinite(violation)):
+            return self._fail("solver: non-finite solution", violation)
+        if violation > self.params.tolerance:
+            return self._fail(f"solver: constraint violation {violation:.2e}", violation)
+        u = u_flat.reshape(-1, 2).copy()
+        norm = np.hypot(u[:, 0], u[:, 1])
+        over = norm > self.params.max_speed
+        if np.any(over):
+            u[over] *= (self.params.max_speed / norm[over])[:, None]
+        return QpResult(u, float(d1[0]), float(d2[0]), True, "ok", violation)
+
+    @staticmethod
+    def _fill_slots(target: np.ndarray, rows: Sequence[Sequence[float]] | None, width: int,
+                    inactive: tuple[float, ...]) -> None:
+        slots = target.size // width
+        given = 0 if rows is None else len(rows)
+        if given > slots:
+            raise ValueError(f"{given} slots given, QP has {slots}")
+        if given:
+            target[:given * width] = np.asarray(rows, dtype=float).reshape(-1)
+        for k in range(given, slots):
+            target[k * width:(k + 1) * width] = inactive
+
+    def _fail(self, status: str, violation: float) -> QpResult:
+        self.failures += 1
+        if self.params.solver == "qpoases":
+            with contextlib.suppress(Exception):
+                self._new_buffer()  # a failed hot start can poison the next one
+        return QpResult(np.zeros((self._r, 2)), math.nan, math.nan, False, status, violation)
