@@ -1,0 +1,472 @@
+"""The resolver: the Mission it builds, and every semantic check (with its code)."""
+
+from __future__ import annotations
+
+import pytest
+
+from swarmspec import formula as fm
+from swarmspec.diagnostics import Diagnostic, Severity
+from swarmspec.frontend import load_text
+from swarmspec.mission import ClauseKind, Control, Mission
+from swarmspec.resolve import CONTROL_PARAMS, MAX_DEFINE_DEPTH, SWARM_PARAMS, classify
+
+BASE = """\
+mission m
+workspace 4 x 3 cell 1.0
+map
+  . . . G
+  . # # .
+  H . . .
+end
+legend
+  H = home
+  G = goal
+end
+swarm
+  robots 3
+end
+formation line = (-0.35, 0) (0, 0) (0.35, 0)
+formation column = (0, -0.35) (0, 0) (0, 0.35)
+input battery : bool = true
+start home line
+guarantee always eventually goal & column
+assume always eventually battery
+"""
+
+
+def mission(text: str = BASE) -> Mission:
+    result = load_text(text, "t.swarm")
+    assert [d for d in result.diagnostics if d.is_error] == []
+    assert result.mission is not None
+    return result.mission
+
+
+def diagnostics(text: str) -> list[Diagnostic]:
+    return list(load_text(text, "t.swarm").diagnostics)
+
+
+def codes(text: str) -> list[str]:
+    return [d.code for d in diagnostics(text)]
+
+
+def one(text: str, code: str) -> Diagnostic:
+    found = [d for d in diagnostics(text) if d.code == code]
+    assert len(found) == 1, [(d.code, d.message) for d in diagnostics(text)]
+    return found[0]
+
+
+def add(*lines: str) -> str:
+    return BASE + "\n".join(lines) + "\n"
+
+
+# --- the Mission ----------------------------------------------------------------------
+
+def test_base_mission_is_clean() -> None:
+    assert diagnostics(BASE) == []
+
+
+def test_grid_and_map_orientation() -> None:
+    m = mission()
+    assert (m.grid.columns, m.grid.rows, m.grid.cell_size) == (4, 3, 1.0)
+    # The top text row is the highest r.
+    assert m.grid.obstacles == frozenset({(1, 1), (2, 1)})
+    assert m.region("home").cells == frozenset({(0, 0)})
+    assert m.region("goal").cells == frozenset({(3, 2)})
+    assert m.region("obstacle").cells == m.grid.obstacles
+
+
+def test_map_glyph_spaces_are_optional() -> None:
+    packed = BASE.replace(". . . G", "...G").replace(". # # .", ".##.").replace(". . .\nend",
+                                                                              "...\nend")
+    assert mission(packed).grid == mission().grid
+
+
+def test_region_forms() -> None:
+    m = mission(add("region a = cells (0,0) (1,0)",
+                    "region b = rect (3,2) .. (2,0)",  # corners in any order
+                    "region c = a | b",
+                    "region d = b & !obstacle",
+                    "region e = not (a | b | home)",
+                    "region f = g",                    # forward reference
+                    "region g = rect (0,2) .. (0,2)",
+                    "guarantee always !(a & b & c & d & e & f)"))
+    assert m.region("a").cells == {(0, 0), (1, 0)}
+    assert m.region("b").cells == {(2, 0), (3, 0), (2, 1), (3, 1), (2, 2), (3, 2)}
+    assert m.region("c").cells == m.region("a").cells | m.region("b").cells
+    assert m.region("d").cells == m.region("b").cells - {(2, 1)}
+    all_cells = {(c, r) for c in range(4) for r in range(3)}
+    assert m.region("e").cells == all_cells - m.region("c").cells
+    assert m.region("f").cells == {(0, 2)}
+
+
+def test_swarm_and_control_defaults() -> None:
+    m = mission()
+    defaults = {p.key: p.default for p in SWARM_PARAMS}
+    assert (m.swarm.robots, m.swarm.radius, m.swarm.separation, m.swarm.max_speed) == (
+        3, defaults["radius"], defaults["separation"], defaults["max_speed"])
+    assert m.control == Control()
+    assert {p.key for p in CONTROL_PARAMS} >= {"settle_time", "mu", "goal_tolerance",
+                                               "formation_tolerance", "slack_weight"}
+
+
+def test_swarm_and_control_keys() -> None:
+    m = mission(BASE.replace("  robots 3\n", "  robots 3\n  radius 0.1\n  separation 0.3\n"
+                                             "  max_speed 2\n  dynamics single_integrator\n")
+                + "control\n  settle_time 3\n  mu 2\n  goal_tolerance 0.2\n"
+                  "  formation_tolerance 0.04\n  slack_weight 5\n  solver osqp\nend\n")
+    assert (m.swarm.radius, m.swarm.separation, m.swarm.max_speed) == (0.1, 0.3, 2.0)
+    c = m.control
+    assert (c.settle_time, c.mu, c.goal_tolerance, c.formation_tolerance, c.slack_weight,
+            c.solver) == (3.0, 2.0, 0.2, 0.04, 5.0, "osqp")
+
+
+def test_inputs() -> None:
+    m = mission(add("input mode : {idle, search} = search", "input door : bool",
+                    "input alarm : {off, on}",
+                    "guarantee always (mode == search & door & alarm != on -> next home)"))
+    assert m.input("battery").domain == (False, True) and m.input("battery").initial is True
+    assert m.input("mode").domain == ("idle", "search") and m.input("mode").initial == "search"
+    assert m.input("door").initial is None and m.input("alarm").initial is None
+
+
+def test_start_forms() -> None:
+    assert mission().start.cells == ((0, 0),)
+    m = mission(BASE.replace("start home line", "start (3, 0) column"))
+    assert (m.start.cells, m.start.formation) == (((3, 0),), "column")
+    m = mission(add("region bottom = rect (0,0) .. (3,0)").replace(
+        "start home line", "start bottom line").replace("goal & column", "goal & column & "
+                                                                         "!bottom"))
+    assert m.start.cells == ((0, 0), (1, 0), (2, 0), (3, 0))
+
+
+def test_only_rules() -> None:
+    m = mission(add("region lane = rect (1,0) .. (2,0)", "only line, column in lane",
+                    "only line in home"))
+    assert [(r.formations, r.region) for r in m.only] == [(("line", "column"), "lane"),
+                                                          (("line",), "home")]
+
+
+def test_clause_classes_and_atom_kinds() -> None:
+    m = mission(add("define low = !battery",
+                    "assume battery",
+                    "assume always (low & home -> next battery)",
+                    "guarantee always (low -> !goal)",
+                    "guarantee G F home"))
+    assert [c.kind for c in m.assumptions] == [ClauseKind.LIVENESS, ClauseKind.INIT,
+                                               ClauseKind.SAFETY]
+    assert [c.kind for c in m.guarantees] == [ClauseKind.LIVENESS, ClauseKind.SAFETY,
+                                              ClauseKind.LIVENESS]
+    safety = m.guarantees[1]
+    assert safety.text == "always (low -> !goal)"
+    # The define is expanded and every atom knows what it is.
+    kinds = {(a.name, a.kind) for a in fm.atoms(safety.body) if isinstance(a, fm.Atom)}
+    assert kinds == {("battery", "input"), ("goal", "region")}
+    assert {(a.name, a.kind) for a in fm.atoms(m.guarantees[0].body)
+            if isinstance(a, fm.Atom)} == {("goal", "region"), ("column", "formation")}
+
+
+def test_python_keyword_and_dunder_names_resolve() -> None:
+    m = mission(add("region class = cells (1,0)", "input None : bool", "define __import__ = None",
+                    "formation def = (-0.35, 0) (0, 0) (0.35, 0)",
+                    "guarantee always (class & __import__ -> next def)"))
+    assert m.region("class").cells == {(1, 0)}
+    assert m.input("None").is_bool
+
+
+def test_classify_directly() -> None:
+    span = mission().guarantees[0].span
+    a = fm.Atom("p", span, "input")
+    assert isinstance(classify(a, "assume", "p", span), type(mission().guarantees[0]))
+    bad = classify(fm.Eventually(fm.Always(a, span), span), "guarantee", "", span)
+    assert isinstance(bad, Diagnostic) and bad.code == "E601"
+
+
+# --- diagnostics: statements and blocks ---------------------------------------------------
+
+def test_missing_required_statements() -> None:
+    text = "mission m\n"
+    messages = {d.message for d in diagnostics(text) if d.code == "E101"}
+    assert messages == {"the mission has no 'workspace' statement",
+                        "the mission has no 'swarm' block", "the mission declares no formation",
+                        "the mission has no 'start' statement"}
+
+
+def test_second_statement_points_at_both() -> None:
+    d = one(add("start (3,0) line"), "E102")
+    assert d.span.line == 21 and d.notes[0].span is not None and d.notes[0].span.line == 18
+
+
+def test_no_mission_name_warns() -> None:
+    d = one(BASE.replace("mission m\n", ""), "W101")
+    assert "named 't'" in d.message
+
+
+@pytest.mark.parametrize("block, code", [
+    ("swarm\n  robots 3\n  robot 2\nend", "E103"),
+    ("swarm\n  robots 3\n  robots 2\nend", "E104"),
+    ("swarm\n  robots three\nend", "E105"),
+    ("swarm\n  robots 3\n  dynamics double\nend", "E105"),
+])
+def test_block_key_errors(block: str, code: str) -> None:
+    assert code in codes(BASE.replace("swarm\n  robots 3\nend", block))
+
+
+def test_unknown_key_did_you_mean() -> None:
+    d = one(BASE + "control\n  settle 3\nend\n", "E103")
+    assert d.suggestion == "did you mean 'settle_time'?"
+
+
+# --- names ----------------------------------------------------------------------------------
+
+def test_unknown_name_did_you_mean() -> None:
+    d = one(add("guarantee always eventually gaol"), "E205")
+    assert (d.message, d.suggestion) == ("unknown name 'gaol'", "did you mean 'goal'?")
+    assert (d.span.line, d.span.column) == (21, 29)
+
+
+def test_unknown_region_and_formation() -> None:
+    assert one(BASE.replace("start home line", "start hom line"), "E203").suggestion == \
+        "did you mean 'home'?"
+    d = one(BASE.replace("start home line", "start home lines"), "E204")
+    assert d.suggestion == "did you mean 'line'?"
+    d = one(BASE.replace("start home line", "start home zzz"), "E204")
+    assert d.suggestion == "the formations are: column, line"
+
+
+def test_duplicate_name_points_at_both_places() -> None:
+    d = one(add("region line = cells (0,0)"), "E201")
+    assert d.message == "duplicate name 'line'" and d.span.line == 21
+    assert d.notes[0].span is not None and d.notes[0].span.line == 15
+    assert "formation" in d.notes[0].message
+    assert "E201" in codes(add("input goal : bool"))
+    assert "E201" in codes(add("region obstacle = cells (0,0)"))
+
+
+def test_reserved_word_as_name() -> None:
+    for word in ("always", "end", "true", "G", "cell"):
+        assert "E202" in codes(add(f"region {word} = cells (0,0)")), word
+
+
+def test_enum_value_not_in_domain() -> None:
+    text = add("input mode : {idle, search}", "guarantee always (mode == serch -> home)")
+    d = one(text, "E207")
+    assert d.suggestion == "did you mean 'search'?" and d.span.column == 27
+
+
+def test_bool_input_compared_to_a_value() -> None:
+    d = one(add("guarantee always (battery == true -> home)"), "E208")
+    assert d.suggestion == "write 'battery' or '!battery'"
+
+
+def test_compare_non_input_and_enum_as_bool() -> None:
+    assert "E209" in codes(add("guarantee always (home == a -> home)"))
+    assert "E210" in codes(add("input mode : {a, b}", "guarantee always (mode -> home)"))
+
+
+def test_self_reference() -> None:
+    assert "E211" in codes(add("define a = b", "define b = a", "guarantee always a"))
+    assert "E211" in codes(add("region r = s | home", "region s = r",
+                               "guarantee always !r"))
+
+
+def test_initial_value_errors() -> None:
+    assert "E212" in codes(add("input mode : {a, b} = c"))
+    assert "E212" in codes(add("input door : bool = open"))
+
+
+def test_define_chain_too_deep() -> None:
+    chain = [f"define d{k} = d{k + 1} | home" for k in range(MAX_DEFINE_DEPTH + 5)]
+    text = add(*chain, f"define d{MAX_DEFINE_DEPTH + 5} = goal", "guarantee always d0")
+    assert codes(text).count("E213") == 1
+
+
+def test_expanded_formula_too_deep() -> None:
+    wide = " | ".join(["home"] * 90)
+    # `a | home | ...` is left-nested: `a` sits at the bottom, so each define adds 90 levels.
+    text = add(f"define a = {wide}", f"define b = a | {wide}", f"define c = b | {wide}",
+               "guarantee always c")
+    assert "E005" in codes(text)
+
+
+def test_single_value_enum_warns() -> None:
+    assert "W201" in codes(add("input mode : {only_one}", "guarantee always (mode == only_one "
+                                                          "-> home)"))
+
+
+# --- workspace, map, legend -------------------------------------------------------------------
+
+def test_map_row_of_the_wrong_width() -> None:
+    d = one(BASE.replace(". # # .", ". # # . ."), "E301")
+    assert d.message == "map row has 5 cells but the workspace has 4 columns"
+    assert d.span.line == 5
+
+
+def test_map_with_the_wrong_number_of_rows() -> None:
+    d = one(BASE.replace("  H . . .\n", "  H . . .\n  . . . .\n"), "E302")
+    assert d.message == "the map has 4 rows but the workspace has 3"
+
+
+def test_glyph_not_in_legend() -> None:
+    d = one(BASE.replace(". . . G", ". . Z G"), "E303")
+    assert d.message == "glyph 'Z' is not in the legend" and (d.span.line, d.span.column) == (4, 7)
+
+
+def test_cell_outside_the_grid() -> None:
+    d = one(add("region far = cells (4,0)", "guarantee always !far"), "E304")
+    assert d.message == "cell (4, 0) is outside the 4 x 3 grid"
+    assert "E304" in codes(add("region far = rect (0,0) .. (0,3)", "guarantee always !far"))
+    assert "E304" in codes(add("region neg = cells (-1,0)", "guarantee always !neg"))
+
+
+@pytest.mark.parametrize("workspace, code", [
+    ("workspace 0 x 3 cell 1.0", "E305"),
+    ("workspace 4 x 3 cell -1", "E305"),
+    ("workspace 2000 x 1000 cell 1", "E306"),
+    ("workspace 4.5 x 3 cell 1", "E406"),
+    ("workspace 4 x 3 cell 1e999", "E405"),
+])
+def test_workspace_errors(workspace: str, code: str) -> None:
+    assert code in codes(BASE.replace("workspace 4 x 3 cell 1.0", workspace))
+
+
+def test_legend_errors() -> None:
+    assert "E307" in codes(BASE.replace("  G = goal\n", "  G = goal\n  . = dot\n"))
+    assert "E307" in codes(BASE.replace("  G = goal\n", "  G = goal\n  GG = dot\n"))
+    assert "E308" in codes(BASE.replace("  G = goal\n", "  G = goal\n  G = other\n"))
+    assert "W301" in codes(BASE.replace("  G = goal\n", "  G = goal\n  Q = unused\n"))
+
+
+# --- swarm, formations, parameters ---------------------------------------------------------------
+
+def test_formation_with_the_wrong_number_of_offsets() -> None:
+    d = one(add("formation pair = (-0.2, 0) (0.2, 0)"), "E401")
+    assert d.message == "formation 'pair' has 2 offsets but the swarm has 3 robots"
+    assert d.notes[0].span is not None and d.notes[0].span.line == 13  # the `robots` line
+
+
+def test_formation_closer_than_separation() -> None:
+    d = one(add("formation tight = (-0.1, 0) (0, 0) (0.1, 0)"), "E402")
+    assert d.message == ("in formation 'tight' robots 1 and 2 are 0.1 m apart, closer than the "
+                         "separation 0.3 m")
+    assert any("more pair" in n.message for n in d.notes)
+
+
+def test_formation_not_centred_says_the_shift() -> None:
+    d = one(add("formation off = (0, 0) (0.4, 0) (0.8, 0)"), "W402")
+    assert d.message == "the offsets of formation 'off' are not centred: their mean is (0.4, 0)"
+    assert "(-0.4, 0) m" in d.notes[0].message
+
+
+def test_separation_less_than_two_radii_warns() -> None:
+    text = BASE.replace("  robots 3\n", "  robots 3\n  radius 0.2\n")
+    assert "W401" in codes(text)
+
+
+@pytest.mark.parametrize("block, key", [
+    ("control\n  mu 1\nend", "mu"),
+    ("control\n  mu 0.5\nend", "mu"),
+    ("control\n  settle_time 0\nend", "settle_time"),
+    ("control\n  settle_time -2\nend", "settle_time"),
+    ("control\n  goal_tolerance 0\nend", "goal_tolerance"),
+    ("control\n  formation_tolerance -0.1\nend", "formation_tolerance"),
+    ("control\n  slack_weight 0\nend", "slack_weight"),
+    ("swarm\n  robots 0\nend", "robots"),
+    ("swarm\n  robots 3\n  radius 0\nend", "radius"),
+    ("swarm\n  robots 3\n  separation -1\nend", "separation"),
+    ("swarm\n  robots 3\n  max_speed 0\nend", "max_speed"),
+])
+def test_parameters_out_of_range(block: str, key: str) -> None:
+    text = BASE.replace("swarm\n  robots 3\nend", block) if block.startswith("swarm") \
+        else BASE + block + "\n"
+    d = one(text, "E404")
+    assert d.message.startswith(f"'{key}' must be ")
+
+
+def test_huge_number_is_an_error_not_a_crash() -> None:
+    assert "E405" in codes(BASE + "control\n  mu 1e999\nend\n")
+    assert "E405" in codes(add("formation big = (-1e999, 0) (0, 0) (1e999, 0)"))
+
+
+# --- start and only ------------------------------------------------------------------------------
+
+def test_start_on_an_obstacle() -> None:
+    d = one(BASE.replace("start home line", "start (1,1) line"), "E501")
+    assert d.message == "start cell (1, 1) is an obstacle"
+    assert "E501" in codes(add("region mid = rect (0,1) .. (3,1)").replace("start home line",
+                                                                           "start mid line"))
+
+
+def test_start_outside_the_grid() -> None:
+    assert "E304" in codes(BASE.replace("start home line", "start (9,9) line"))
+
+
+def test_start_region_without_cells() -> None:
+    assert "E503" in codes(add("region none = home & goal").replace("start home line",
+                                                                    "start none line"))
+
+
+def test_only_naming_unknown_formation_or_region() -> None:
+    assert "E204" in codes(add("only lines in home"))
+    assert "E203" in codes(add("only line in hme"))
+    assert "E203" in codes(add("only line in column"))  # a formation, not a region
+
+
+def test_start_formation_forbidden_by_only() -> None:
+    d = one(add("only column in home"), "E505")
+    assert d.notes[0].span is not None and d.notes[0].span.line == 21
+
+
+# --- GR(1) ---------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("clause, code", [
+    ("guarantee eventually always goal", "E601"),
+    ("guarantee F G goal", "E601"),
+    ("guarantee always next next goal", "E602"),
+    ("guarantee always (home -> X X goal)", "E602"),
+    ("assume always (battery -> next home)", "E603"),
+    ("assume always (battery -> next line)", "E603"),
+    ("guarantee always eventually next goal", "E604"),
+    ("guarantee always eventually (goal & always home)", "E604"),
+    ("guarantee always eventually goal & always eventually home", "E604"),
+    ("guarantee eventually goal", "E605"),
+    ("guarantee always (home -> eventually goal)", "E605"),
+    ("guarantee home & always goal", "E605"),
+    ("guarantee (always home) | (always goal)", "E605"),
+    ("guarantee next goal", "E606"),
+    ("guarantee home -> next goal", "E606"),
+    ("guarantee always always goal", "E608"),
+    ("guarantee always home & always goal", "E608"),
+    ("assume home", "E609"),
+])
+def test_not_gr1(clause: str, code: str) -> None:
+    d = one(add(clause), code)
+    assert d.is_error
+    assert any("GR(1) forms" in n.message for n in d.notes) or code == "E609"
+
+
+def test_gr1_error_points_at_the_offending_operator() -> None:
+    d = one(add("guarantee always (home -> eventually goal)"), "E605")
+    assert (d.span.line, d.span.column) == (21, 27)
+
+
+def test_next_on_inputs_in_assumptions_is_fine() -> None:
+    m = mission(add("assume always (!battery & home -> next battery)"))
+    assert m.assumptions[-1].kind is ClauseKind.SAFETY
+
+
+def test_define_with_temporal_operator_is_classified_after_expansion() -> None:
+    assert "E605" in codes(add("define later = eventually goal", "guarantee always (home -> "
+                                                                "later)"))
+
+
+# --- several errors, one run ----------------------------------------------------------------------
+
+def test_all_semantic_errors_reported_in_one_run() -> None:
+    text = add("region r = cells (9,9)", "formation pair = (0, 0) (1, 0)",
+               "guarantee always eventually gaol", "assume home",
+               "input mode : {a, b}", "guarantee always (mode == c -> home)")
+    found = codes(text)
+    for code in ("E304", "E401", "E205", "E609", "E207"):
+        assert code in found
+    assert all(d.severity in (Severity.ERROR, Severity.WARNING, Severity.INFO)
+               for d in diagnostics(text))
