@@ -1,0 +1,119 @@
+"""Lint: warnings and information on valid missions; the example specs are lint-clean."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from swarmspec import formula as fm
+from swarmspec import lint
+from swarmspec.diagnostics import Severity, Span
+from swarmspec.frontend import load, load_text
+
+BASE = """\
+mission m
+workspace 4 x 3 cell 1.0
+map
+  . . . G
+  . # # .
+  H . . .
+end
+legend
+  H = home
+  G = goal
+end
+swarm
+  robots 3
+end
+formation line = (-0.35, 0) (0, 0) (0.35, 0)
+input battery : bool = true
+start home line
+guarantee always eventually goal
+"""
+
+
+def lint_codes(text: str) -> list[str]:
+    result = load_text(text, "t.swarm")
+    assert result.mission is not None, [d.message for d in result.diagnostics]
+    return [d.code for d in result.diagnostics]
+
+
+def test_clean_base() -> None:
+    assert lint_codes(BASE) == []
+
+
+def test_unused_region_warns() -> None:
+    result = load_text(BASE + "region spare = cells (1,0)\n", "t.swarm")
+    (d,) = result.diagnostics
+    assert (d.code, d.severity, d.message) == ("W701", Severity.WARNING,
+                                               "region 'spare' is declared but never used")
+    assert (d.span.line, d.span.column) == (19, 8)
+    assert result.mission is not None  # warnings do not stop the mission
+
+
+def test_unused_legend_region_warns() -> None:
+    text = BASE.replace("guarantee always eventually goal", "guarantee always eventually home")
+    assert lint_codes(text) == ["W701"]
+
+
+def test_regions_used_only_by_only_start_or_other_regions_are_used() -> None:
+    text = BASE + "region lane = cells (1,0) (2,0)\nregion wide = lane | home\nonly line in wide\n"
+    assert lint_codes(text) == []
+
+
+def test_unused_define_warns() -> None:
+    assert lint_codes(BASE + "define low = !battery\n") == ["W704"]
+
+
+def test_region_on_obstacles_and_empty_region_warn() -> None:
+    text = BASE + "region wall = rect (1,1) .. (2,1)\nregion none = home & goal\n" \
+                  "guarantee always !wall & !none\n"
+    assert sorted(lint_codes(text)) == ["W703", "W705"]
+
+
+def test_always_not_obstacle_is_information() -> None:
+    result = load_text(BASE + "guarantee always !obstacle\n", "t.swarm")
+    (d,) = result.diagnostics
+    assert (d.code, d.severity) == ("I701", Severity.INFO)
+    assert "never enters an obstacle cell" in d.message
+
+
+def test_vacuous_by_map_in_other_shapes() -> None:
+    assert lint_codes(BASE + "guarantee always (obstacle -> goal)\n") == ["I701"]
+    assert lint_codes(BASE + "guarantee always !next obstacle\n") == ["I701"]
+
+
+def test_tautology_is_information() -> None:
+    assert lint_codes(BASE + "guarantee always (home | !home)\n") == ["I702"]
+    assert lint_codes(BASE + "guarantee always true\n") == ["I702"]
+
+
+def test_real_safety_is_not_flagged() -> None:
+    assert lint_codes(BASE + "guarantee always (!battery -> !goal)\n") == []
+
+
+def test_evaluate() -> None:
+    span = Span.point("t", 1, 1)
+    a, b = fm.Atom("a", span), fm.Atom("b", span)
+    f = fm.Implies(a, fm.Next(b, span), span)
+    assert lint.evaluate(f, {(False, "a"): True, (True, "b"): False}) is False
+    assert lint.evaluate(f, {(False, "a"): False, (True, "b"): False}) is True
+    assert lint.evaluate(fm.Iff(a, b, span), {(False, "a"): True, (False, "b"): True}) is True
+
+
+def test_checks_are_a_tuple_of_functions() -> None:
+    assert isinstance(lint.CHECKS, tuple) and all(callable(c) for c in lint.CHECKS)
+
+
+SPECS = ["paper_case", "warehouse", "search_rescue", "corridor", "paper_case_strict"]
+
+
+@pytest.mark.parametrize("name", SPECS)
+def test_example_specs_are_lint_clean(name: str, repo_root: Path) -> None:
+    path = Path("specs") / f"{name}.swarm"
+    if not path.exists():
+        pytest.skip(f"{path} is not written yet")
+    result = load(path)
+    assert result.mission is not None
+    assert [d for d in result.diagnostics if d.severity is not Severity.INFO] == []

@@ -1,0 +1,164 @@
+"""`swarmspec lint` through `swarmspec.cli.main`: output and exit codes 0 / 1 / 2."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from swarmspec.cli import main
+
+GOOD = """\
+mission m
+workspace 3 x 2 cell 1.0
+map
+  . . H
+  . # .
+end
+legend
+  H = home
+end
+swarm
+  robots 3
+end
+formation line = (-0.35, 0) (0, 0) (0.35, 0)
+start home line
+guarantee always eventually home
+"""
+
+
+def write(tmp_path: Path, name: str, content: str | bytes) -> str:
+    path = tmp_path / name
+    if isinstance(content, bytes):
+        path.write_bytes(content)
+    else:
+        path.write_text(content, encoding="utf-8")
+    return str(path)
+
+
+def run(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:
+    code = main(["lint", *argv])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_clean_file_exits_0(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = write(tmp_path, "good.swarm", GOOD)
+    code, out, err = run(capsys, path)
+    assert code == 0 and out == f"{path}: ok (0 errors, 0 warnings)\n" and err == ""
+
+
+def test_warnings_still_exit_0(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = write(tmp_path, "warn.swarm", GOOD + "region spare = cells (0,0)\n")
+    code, out, err = run(capsys, path)
+    assert code == 0
+    assert "warning[W701]: region 'spare' is declared but never used" in err
+    assert "ok (0 errors, 1 warning)" in out
+
+
+def test_errors_exit_1_and_are_all_reported(tmp_path: Path,
+                                            capsys: pytest.CaptureFixture[str]) -> None:
+    text = GOOD.replace("start home line", "start hme line") + "guarantee always eventually gaol\n"
+    path = write(tmp_path, "bad.swarm", text)
+    code, _, err = run(capsys, path)
+    assert code == 1
+    assert f"{path}:14:7: error[E203]: unknown region 'hme'" in err
+    assert f"{path}:16:29: error[E205]: unknown name 'gaol'" in err
+    assert err.rstrip().endswith(f"{path}: 2 errors, 0 warnings")
+
+
+def test_several_syntax_errors_in_one_run(tmp_path: Path,
+                                          capsys: pytest.CaptureFixture[str]) -> None:
+    text = GOOD.replace("start home line", "start home") + "guarantee always (home\nfoo bar\n"
+    code, _, err = run(capsys, write(tmp_path, "syntax.swarm", text))
+    assert code == 1
+    assert err.count("error[") == 3
+    assert "expected a formation name" in err and "unclosed parenthesis" in err
+    assert "unknown statement 'foo'" in err
+
+
+def test_missing_file_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = str(tmp_path / "nope.swarm")
+    code, out, err = run(capsys, path)
+    assert (code, out, err) == (2, "", f"error: {path}: no such file\n")
+
+
+def test_directory_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    code, _, err = run(capsys, str(tmp_path))
+    assert code == 2 and "is a directory" in err
+
+
+def test_unreadable_file_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                 monkeypatch: pytest.MonkeyPatch) -> None:
+    path = write(tmp_path, "locked.swarm", GOOD)
+
+    def denied(self: Path) -> bytes:
+        raise PermissionError(13, "Permission denied")
+
+    monkeypatch.setattr(Path, "read_bytes", denied)
+    code, _, err = run(capsys, path)
+    assert (code, err) == (2, f"error: {path}: permission denied\n")
+
+
+def test_not_utf8_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = write(tmp_path, "latin1.swarm", "mission m\n# caf\xe9\n".encode("latin-1"))
+    code, _, err = run(capsys, path)
+    assert code == 2
+    assert err == (f"error: {path}:2: the file is not UTF-8 text (byte 0xe9 at offset 15); "
+                   "save it as UTF-8\n")
+
+
+def test_binary_garbage_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = write(tmp_path, "garbage.swarm", bytes(range(256)) * 4)
+    code, _, err = run(capsys, path)
+    assert code == 2 and "not UTF-8" in err
+
+
+def test_nul_bytes_are_an_error(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    code, _, err = run(capsys, write(tmp_path, "nul.swarm", b"mission m\n\x00\x01\x02\n"))
+    assert code == 1 and "error[E006]" in err
+
+
+def test_too_large_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = write(tmp_path, "huge.swarm", b"# padding\n" * (1024 * 1024))  # 10 MB
+    code, _, err = run(capsys, path)
+    assert code == 2
+    assert err == f"error: {path}: the file is 10.0 MB; the limit for a mission is 4 MB\n"
+
+
+def test_empty_file_is_an_error(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    code, _, err = run(capsys, write(tmp_path, "empty.swarm", ""))
+    assert code == 1 and "error[E010]: the file is empty" in err
+
+
+def test_worst_exit_code_of_several_files(tmp_path: Path,
+                                          capsys: pytest.CaptureFixture[str]) -> None:
+    good = write(tmp_path, "good.swarm", GOOD)
+    bad = write(tmp_path, "bad.swarm", GOOD.replace("robots 3", "robots 2"))
+    assert run(capsys, good, bad)[0] == 1
+    assert run(capsys, good, str(tmp_path / "missing.swarm"), bad)[0] == 2
+
+
+def test_json_format(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    text = GOOD.replace("start home line", "start hme line").replace("robots 3", "robots 3\n"
+                                                                                "  radius 0.2")
+    path = write(tmp_path, "bad.swarm", text)
+    code, out, err = run(capsys, "--format", "json", path)
+    assert code == 1 and err == ""
+    lines = out.strip().split("\n")
+    objects = [json.loads(line) for line in lines]
+    assert [o["code"] for o in objects] == ["W401", "E203"]  # sorted by position
+    first = objects[1]
+    assert list(first) == ["code", "message", "notes", "severity", "span", "suggestion"]
+    assert first["span"] == {"file": path, "line": 15, "column": 7, "end_line": 15,
+                             "end_column": 10}
+    assert first["severity"] == "error" and first["suggestion"] == "did you mean 'home'?"
+    # Stable: the same bytes on a second run.
+    assert run(capsys, "--format", "json", path)[1] == out
+
+
+def test_json_clean_file_prints_nothing(tmp_path: Path,
+                                        capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, _ = run(capsys, "--format", "json", write(tmp_path, "good.swarm", GOOD))
+    assert code == 0 and out == ""
