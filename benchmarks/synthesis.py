@@ -120,8 +120,8 @@ def time_swarmspec(path: Path, timeout: float) -> dict[str, object]:
         return {"status": "timeout", "seconds": timeout}
     seconds = time.perf_counter() - t0
     try:
-        report = json.loads(proc.stdout)
-    except json.JSONDecodeError:
+        report = json.loads([ln for ln in proc.stdout.splitlines() if '"realizable"' in ln][-1])
+    except (json.JSONDecodeError, IndexError):
         return {"status": "error", "seconds": seconds, "stderr": proc.stderr[-2000:]}
     return {"status": "ok", "seconds": round(seconds, 3), "realizable": report["realizable"],
             "states": report["dfts"]["states"], "edges": report["dfts"]["edges"],

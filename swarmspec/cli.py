@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Callable, Sequence
+from typing import Any
 
 from swarmspec import __version__
 from swarmspec.diagnostics import render_all, render_json, summary
@@ -72,6 +73,88 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _check_report(path: str, res: Any) -> dict[str, Any]:
+    why = res.explanation
+    return {
+        "file": path, "realizable": res.realizable, "backend": res.backend,
+        "dfts": {"states": res.states, "edges": res.edges},
+        "strategy_nodes": res.strategy_nodes, "timings": res.timings,
+        "explanation": None if why is None else {
+            "kind": why.kind, "message": why.message,
+            "core": [{"file": c.span.file, "line": c.span.line, "column": c.span.column,
+                      "text": c.text} for c in why.core]},
+    }
+
+
+def cmd_check(args: argparse.Namespace) -> int:
+    """Synthesize; exit 0 realizable, 1 unrealizable or errors, 2 cannot run."""
+    import json
+    import time
+
+    from swarmspec import synth
+    t0 = time.perf_counter()
+    outcome = front_end(args.file, args.format)
+    if isinstance(outcome, int):
+        return outcome
+    assert outcome.mission is not None
+    front = time.perf_counter() - t0
+    try:
+        res = synth.synthesize(outcome.mission, backend=args.backend)
+    except ImportError as exc:
+        print(f"error: the {args.backend} back end cannot run: {exc}", file=sys.stderr)
+        return EXIT_CANNOT_RUN
+    except synth.InternalError as exc:
+        print(f"internal error: {exc}", file=sys.stderr)
+        return EXIT_CANNOT_RUN
+    res.timings["front end"] = round(front, 4)
+    if args.format == "json":
+        print(json.dumps(_check_report(args.file, res), sort_keys=True))
+        return EXIT_OK if res.realizable else EXIT_ERRORS
+    verdict = "realizable" if res.realizable else "unrealizable"
+    print(f"{args.file}: {verdict} ({res.backend} back end)")
+    print(f"  transition system: {res.states} states, {res.edges} edges")
+    if res.realizable:
+        print(f"  strategy: {res.strategy_nodes} nodes")
+    else:
+        why = res.explanation
+        assert why is not None
+        print(f"  why: {why.message}")
+        if why.core:
+            print("  a minimal set of guarantees that is already unrealizable:")
+            for c in why.core:
+                print(f"    {c.span.file}:{c.span.line}:{c.span.column}: guarantee {c.text}")
+    stages = ", ".join(f"{k} {v:.3f} s" for k, v in res.timings.items())
+    print(f"  time: {stages}; total {time.perf_counter() - t0:.3f} s")
+    return EXIT_OK if res.realizable else EXIT_ERRORS
+
+
+def cmd_graph(args: argparse.Namespace) -> int:
+    from swarmspec import dfts as dfts_mod
+    from swarmspec import graph_export as gx
+    from swarmspec import synth
+    outcome = front_end(args.file)
+    if isinstance(outcome, int):
+        return outcome
+    mission = outcome.mission
+    assert mission is not None
+    if args.what == "dfts":
+        d = dfts_mod.build(mission)
+        text = gx.to_json(gx.dfts_data(d)) + "\n" if args.format == "json" else gx.dfts_dot(d)
+    else:
+        res = synth.synthesize(mission, backend="explicit")
+        if not res.realizable or res.strategy is None:
+            print(f"{args.file}: unrealizable, there is no strategy to show", file=sys.stderr)
+            return EXIT_ERRORS
+        text = (gx.to_json(gx.strategy_data(mission, res.strategy)) + "\n"
+                if args.format == "json" else gx.strategy_dot(mission, res.strategy))
+    if args.output:
+        with open(args.output, "w", encoding="utf-8") as fh:
+            fh.write(text)
+    else:
+        sys.stdout.write(text)
+    return EXIT_OK
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="swarmspec",
@@ -95,6 +178,24 @@ def build_parser() -> argparse.ArgumentParser:
     demo = add("demo", cmd_demo, "run the whole pipeline on a mission",
                "example:\n  swarmspec demo specs/paper_case.swarm\n")
     demo.add_argument("file", metavar="FILE")
+
+    check = add("check", cmd_check, "synthesize a strategy: is the mission realizable?",
+                "examples:\n  swarmspec check specs/paper_case.swarm\n"
+                "  swarmspec check --backend tulip specs/paper_case.swarm\n"
+                "exit status: 0 realizable, 1 unrealizable or errors, 2 cannot run\n")
+    check.add_argument("file", metavar="FILE")
+    check.add_argument("--backend", choices=("omega", "explicit", "tulip"), default="omega",
+                       help="omega (default: BDD game, cross-checked), explicit (numpy only), "
+                            "or tulip (the reference tool, slow)")
+    check.add_argument("--format", choices=("text", "json"), default="text")
+
+    graph = add("graph", cmd_graph, "print the transition system or the strategy as DOT or JSON",
+                "examples:\n  swarmspec graph specs/paper_case.swarm --what dfts | dot -Tsvg\n"
+                "  swarmspec graph specs/paper_case.swarm --what strategy --format json\n")
+    graph.add_argument("file", metavar="FILE")
+    graph.add_argument("--what", choices=("dfts", "strategy"), default="dfts")
+    graph.add_argument("--format", choices=("dot", "json"), default="dot")
+    graph.add_argument("-o", "--output", metavar="OUT", help="write to OUT instead of stdout")
     return parser
 
 

@@ -355,8 +355,10 @@ def _valuation_text(mission: Mission, values: tuple[Any, ...]) -> str:
 
 
 def _start_text(mission: Mission, eg: ExplicitGame, cell: Cell, v: int) -> str:
-    return (f"start ({cell[0]},{cell[1]}) {mission.start.formation} with "
-            f"{_valuation_text(mission, eg.valuations[v])}")
+    text = f"start ({cell[0]},{cell[1]}) {mission.start.formation}"
+    if mission.inputs:
+        text += f" with {_valuation_text(mission, eg.valuations[v])}"
+    return text
 
 
 def _explicit_verdict(mission: Mission, eg: ExplicitGame, starts: list[tuple[Cell, int, int]],
