@@ -450,7 +450,7 @@ class _Checker:
         for s in self.liveness:
             if s.assumption or s.visits:
                 continue
-            message = f"'guarantee always eventually {s.text}' was never visited in {steps} steps"
+            message = f"'guarantee {s.text}' was never visited in {steps} steps"
             required = (self.require_liveness if self.require_liveness is not None
                         else steps >= horizon)
             if self.broken_at is not None:

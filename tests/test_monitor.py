@@ -1,0 +1,224 @@
+"""The monitor on hand-made runs: a good run passes, every kind of bad run is caught."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+
+import numpy as np
+import pytest
+import runs
+
+from swarmspec import monitor
+from swarmspec.monitor import EXCUSED, FAILURE, WARNING, check
+from swarmspec.record import save
+
+
+@pytest.fixture(scope="module")
+def mission():
+    return runs.paper_mission()
+
+
+@pytest.fixture(scope="module")
+def good(mission):
+    return runs.good_run(mission)
+
+
+def failing_kinds(report: monitor.MonitorReport) -> set[str]:
+    return {f.kind for f in report.failures()}
+
+
+def sample(run, t: float) -> int:
+    return int(np.searchsorted(run.times, t))
+
+
+def test_good_run_passes(mission, good):
+    report = check(mission, good)
+    assert report.ok, monitor.render_table(report)
+    assert monitor.exit_code(report) == 0
+    assert all(r.result == "ok" for r in report.rows)
+    assert {r.check for r in report.rows} == set(monitor.CHECK_ORDER)
+    live = {s.text: s for s in report.liveness}
+    goal = next(s for t, s in live.items() if "goal" in t)
+    assert goal.visits == 1 and goal.longest_gap_steps == 12
+    assert report.stats["min_separation"] == pytest.approx(0.35)
+
+
+def test_long_run_with_battery_episode_passes(mission):
+    report = check(mission, runs.long_run(mission))
+    assert report.ok, monitor.render_table(report)
+
+
+def test_collision(mission, good):
+    def collide(t, p):
+        k = sample(good, 3.0)
+        p[k:k + 5, 1] = p[k:k + 5, 0] + [0.1, 0.0]
+    report = check(mission, runs.edit_positions(good, collide))
+    assert failing_kinds(report) >= {"separation"}
+    finding = report.of("separation")[0]
+    assert "0.100 m apart" in finding.message and finding.time == pytest.approx(3.0)
+    assert len(report.of("separation")) == 1  # one finding per episode
+
+
+def test_robot_inside_an_obstacle(mission, good):
+    def into_obstacle(t, p):
+        p[sample(good, 5.0), 2] = (1.5, 1.5)  # centre of obstacle cell (1, 1)
+    report = check(mission, runs.edit_positions(good, into_obstacle))
+    assert "obstacles" in failing_kinds(report)
+    assert "(1, 1)" in report.of("obstacles")[0].message
+
+
+def test_disc_touching_an_obstacle_corner_is_caught_exactly(mission, good):
+    # (1, 1) is an obstacle; a disc of radius 0.05 centred 0.04 m diagonally off its corner
+    # (1, 1) overlaps it; 0.06 m off does not. Cell (0, 0) and (0, 1), (1, 0) are free.
+    def near(d):
+        def edit(t, p):
+            p[sample(good, 0.5), 0] = (1.0 - d / np.sqrt(2), 1.0 - d / np.sqrt(2))
+        return edit
+    assert "obstacles" in failing_kinds(check(mission, runs.edit_positions(good, near(0.04))))
+    assert "obstacles" not in failing_kinds(check(mission,
+                                                  runs.edit_positions(good, near(0.06))))
+
+
+def test_robot_outside_the_workspace(mission, good):
+    def outside(t, p):
+        p[sample(good, 1.0), 0] = (0.02, 0.5)  # the disc crosses x = 0
+    report = check(mission, runs.edit_positions(good, outside))
+    assert failing_kinds(report) == {"boundary"}
+    assert "by 0.030 m" in report.of("boundary")[0].message
+
+
+def test_skipped_liveness(mission):
+    short = runs.build_run(mission, runs.GOOD_STEPS[:9])  # stops before the goal
+    strict = check(mission, short, require_liveness=True)
+    assert failing_kinds(strict) == {"liveness"}
+    assert "never visited" in strict.of("liveness")[0].message
+    lenient = check(mission, short)  # default: 8 steps is too short to judge
+    assert lenient.ok and lenient.row("liveness").result == "warn"
+    assert check(mission, short, require_liveness=False).ok
+
+
+def test_liveness_required_by_default_on_long_runs(mission):
+    steps = runs.GOOD_STEPS[:9]
+    loop = [runs.GOOD_STEPS[8], runs.GOOD_STEPS[7]] * (monitor.liveness_horizon(mission) // 2)
+    report = check(mission, runs.build_run(mission, steps + loop))
+    assert failing_kinds(report) == {"liveness"}
+
+
+def test_too_slow_step(mission):
+    slow = runs.build_run(mission, runs.GOOD_STEPS, step_times={4: 5.0})
+    report = check(mission, slow)
+    assert failing_kinds(report) == {"settle"}
+    assert report.of("settle")[0].step == 4
+    # 4.1 s is within the 5 % allowance on settle_time 4 s
+    assert check(mission, runs.build_run(mission, runs.GOOD_STEPS, step_times={4: 4.1})).ok
+
+
+def test_unreached_target_at_the_end(mission):
+    # the run ends 1 s into the last step: fine
+    cut = runs.build_run(mission, runs.GOOD_STEPS, unreached_last=True)
+    assert cut.word[-1].time_reached is None
+    assert check(mission, cut).ok
+    # the same, but the run went on for 10 s without reaching it
+    stale = replace(cut, times=np.concatenate([cut.times, [cut.times[-1] + 10.0]]),
+                    positions=np.concatenate([cut.positions, cut.positions[-1:]]),
+                    velocities=np.concatenate([cut.velocities, cut.velocities[-1:] * 0]))
+    assert failing_kinds(check(mission, stale)) == {"settle"}
+
+
+def test_speed_violation(mission, good):
+    u = good.velocities.copy()
+    u[sample(good, 7.0), 1] = (6.0, 0.0)
+    report = check(mission, replace(good, velocities=u))
+    assert failing_kinds(report) == {"speed"}
+    assert "6.000 m/s" in report.of("speed")[0].message
+
+
+def test_broken_safety_guarantee(mission):
+    steps = runs.GOOD_STEPS[:9] + [((3, 2), "vertical", runs.ON), ((4, 2), "vertical", runs.ON)]
+    report = check(mission, runs.build_run(mission, steps))
+    assert {"safety", "obstacles"} <= failing_kinds(report)
+    bad = report.of("safety")
+    assert [f.step for f in bad] == [9] and "!obstacle" in bad[0].message
+    assert monitor.exit_code(report) == 1
+
+
+def test_only_rule(mission):
+    steps = runs.GOOD_STEPS[:1] + [((1, 0), "vertical", runs.ON)]
+    report = check(mission, runs.build_run(mission, steps))
+    assert "only" in failing_kinds(report)
+
+
+def test_broken_assumption_excuses_later_guarantees():
+    mission = runs.paper_mission_with("guarantee always (!battery -> next !goal)")
+    steps = runs.GOOD_STEPS + [((3, 4), "triangle", runs.OFF),
+                               ((3, 3), "triangle", runs.ON)]   # battery back away from home
+    run = runs.build_run(mission, steps, assumption_bad=[14])
+    report = check(mission, run)
+    assert report.assumption_broken_at == 13
+    assert report.ok, monitor.render_table(report)
+    assert report.row("assumptions").result == "warn"
+    assert report.row("safety").result == "excused"
+    assert [f.severity for f in report.of("safety")] == [EXCUSED]
+    # the same guarantee broken with admissible inputs is a failure
+    honest = runs.build_run(mission, runs.GOOD_STEPS + [((3, 4), "triangle", runs.OFF),
+                                                        ((3, 3), "triangle", runs.OFF)])
+    assert failing_kinds(check(mission, honest)) == {"safety"}
+
+
+def test_declared_initial_input_value(mission):
+    steps = [((0, 0), "vertical", runs.OFF)] + runs.GOOD_STEPS[1:9]
+    report = check(mission, runs.build_run(mission, steps, assumption_bad=[0]))
+    assert report.assumption_broken_at == 0
+    assert "declares True" in report.of("assumptions")[0].message
+
+
+def test_recorder_disagreement_is_a_warning(mission, good):
+    word = list(good.word)
+    word[3] = replace(word[3], assumption_ok=False)
+    report = check(mission, replace(good, word=tuple(word)))
+    assert report.ok and report.row("assumptions").result == "warn"
+
+
+def test_qp_failures_are_a_warning(mission, good):
+    report = check(mission, replace(good, qp_failures=3))
+    assert report.ok and report.row("qp").result == "warn"
+    assert report.of("qp")[0].severity == WARNING
+
+
+def test_false_arrival_claim(mission, good):
+    def away(t, p):
+        k = sample(good, good.word[5].time_reached)
+        p[k - 2:k + 3] += (0.0, 0.3)
+    report = check(mission, runs.edit_positions(good, away))
+    assert "arrival" in failing_kinds(report)
+
+
+def test_bad_record(mission, good):
+    report = check(mission, replace(good, positions=good.positions[:, :2]))
+    assert failing_kinds(report) == {"record"} and not report.ok
+    assert not check(mission, replace(good, word=())).ok
+
+
+def test_render_and_json(mission, good):
+    u = good.velocities.copy()
+    u[10, 0] = (9.0, 0.0)
+    report = check(mission, replace(good, velocities=u))
+    text = monitor.render_table(report)
+    assert "speed        FAIL" in text and "failure[speed]" in text
+    data = monitor.report_json(report)
+    json.dumps(data)
+    assert data["ok"] is False
+    assert any(f["kind"] == "speed" and f["severity"] == FAILURE for f in data["findings"])
+
+
+def test_main_monitor(tmp_path, mission, good, capsys):
+    save(good, tmp_path / "run")
+    assert monitor.main_monitor(tmp_path / "run") == 0
+    assert "the run satisfies the mission" in capsys.readouterr().out
+    u = good.velocities.copy()
+    u[10, 0] = (9.0, 0.0)
+    save(replace(good, velocities=u), tmp_path / "bad")
+    assert monitor.main_monitor(tmp_path / "bad", runs.PAPER, fmt="json") == 1
+    assert json.loads(capsys.readouterr().out)["ok"] is False
+    assert monitor.main_monitor(tmp_path / "missing") == 2
