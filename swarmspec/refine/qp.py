@@ -516,9 +516,9 @@ class FormationQp:
         Never raises; on failure returns u = 0 and ok = False."""
         self.calls += 1
         try:
-            np.copyto(self._x, np.asarray(positions, dtype=float).reshape(-1))
-            np.copyto(self._w, np.asarray(waypoint, dtype=float).reshape(-1))
-            np.copyto(self._f, np.asarray(offsets, dtype=float).reshape(-1))
+            self._x[:] = np.asarray(positions, dtype=float).reshape(self._x.shape)
+            self._w[:] = np.asarray(waypoint, dtype=float).reshape(2)
+            self._f[:] = np.asarray(offsets, dtype=float).reshape(self._f.shape)
             if free_box is None:
                 self._box[:] = NO_BOX
             else:
