@@ -322,7 +322,9 @@ class SynthesisResult:
 
     @property
     def strategy_nodes(self) -> int:
-        return self.strategy.size if self.strategy else 0
+        if self.strategy is not None:
+            return self.strategy.size
+        return int(self.details.get("tulip_strategy_nodes", 0))
 
 
 def initial_positions(mission: Mission, eg: ExplicitGame

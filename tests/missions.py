@@ -1,0 +1,118 @@
+"""Random small missions for the tests (maps 3x3..5x5, regions, inputs, GR(1) clauses).
+
+`random_mission_text(seed)` is deterministic in `seed`; `random_missions(n)`
+yields (seed, Mission) for the first `n` seeds whose text passes the front end.
+"""
+
+from __future__ import annotations
+
+import random
+from collections.abc import Iterator
+
+from swarmspec.frontend import load_text
+from swarmspec.mission import Mission
+
+FORMATIONS = {
+    "line": "(-0.35, 0) (0, 0) (0.35, 0)",
+    "column": "(0, -0.35) (0, 0) (0, 0.35)",
+    "tri": "(0, 0.3) (-0.26, -0.15) (0.26, -0.15)",
+    "wide": "(-0.5, 0) (0, 0) (0.5, 0)",
+}
+
+
+def _state_formula(rng: random.Random, state_atoms: list[str], input_atoms: list[str],
+                   depth: int = 2) -> str:
+    atoms = state_atoms + input_atoms
+    if depth == 0 or rng.random() < 0.35:
+        a = rng.choice(atoms)
+        return f"!{a}" if rng.random() < 0.3 else a
+    op = rng.choice(["&", "|", "->"])
+    return (f"({_state_formula(rng, state_atoms, input_atoms, depth - 1)} {op} "
+            f"{_state_formula(rng, state_atoms, input_atoms, depth - 1)})")
+
+
+def random_mission_text(seed: int) -> str:
+    rng = random.Random(seed)
+    cols, rows = rng.randint(3, 5), rng.randint(3, 5)
+    cells = [(c, r) for r in range(rows) for c in range(cols)]
+    obstacles = set(rng.sample(cells, rng.randint(0, len(cells) // 4)))
+    free = [c for c in cells if c not in obstacles]
+    home = rng.choice(free)
+    obstacles.discard(home)
+    goal = rng.choice(free)
+    glyph = {home: "H"}
+    if goal != home:
+        glyph[goal] = "G"
+    lines = []
+    for r in reversed(range(rows)):
+        lines.append("  " + " ".join(glyph.get((c, r), "#" if (c, r) in obstacles else ".")
+                                      for c in range(cols)))
+    forms = rng.sample(sorted(FORMATIONS), rng.randint(1, 3))
+    regions = ["home"] + (["goal"] if goal != home else [])
+    extra = []
+    if rng.random() < 0.6:
+        c1, r1 = rng.randint(0, cols - 1), rng.randint(0, rows - 1)
+        c2, r2 = rng.randint(c1, cols - 1), rng.randint(r1, rows - 1)
+        extra.append(f"region zone = rect ({c1},{r1}) .. ({c2},{r2})")
+        regions.append("zone")
+    only = []
+    if len(forms) > 1 and "zone" in regions and rng.random() < 0.5:
+        only.append(f"only {', '.join(rng.sample(forms, len(forms) - 1))} in zone")
+    inputs, input_atoms, input_decls = [], [], []
+    if rng.random() < 0.7:
+        init = rng.choice([" = true", " = false", ""])
+        input_decls.append(f"input alarm : bool{init}")
+        inputs.append("alarm")
+        input_atoms.append("alarm")
+    if rng.random() < 0.4:
+        init = rng.choice([" = idle", ""])
+        input_decls.append(f"input mode : {{idle, search, rescue}}{init}")
+        inputs.append("mode")
+        input_atoms += ["mode == idle", "mode == search", "mode != rescue"]
+    state_atoms = regions + forms
+    start_form = rng.choice(forms)
+    start = f"start home {start_form}"
+    clauses = []
+    next_inputs = [a for a in input_atoms]
+    for _ in range(rng.randint(0, 2)):
+        if not next_inputs:
+            break
+        p = _state_formula(rng, state_atoms, input_atoms, 1)
+        q = rng.choice(next_inputs)
+        q = f"!({q})" if rng.random() < 0.5 else f"({q})"
+        clauses.append(f"assume always ({p} -> next {q})")
+    if input_atoms and rng.random() < 0.3:
+        clauses.append(f"assume always eventually {rng.choice(input_atoms)}")
+    for _ in range(rng.randint(0, 2)):
+        p = _state_formula(rng, state_atoms, input_atoms, 1)
+        q = _state_formula(rng, state_atoms, [], 1)
+        clauses.append(f"guarantee always ({p} -> next {q})")
+    for _ in range(rng.randint(1, 3)):
+        clauses.append(f"guarantee always eventually {_state_formula(rng, state_atoms, input_atoms)}")
+    if rng.random() < 0.15:
+        clauses.append(f"guarantee {_state_formula(rng, state_atoms, input_atoms, 1)}")
+    if rng.random() < 0.15 and input_atoms:
+        clauses.append(f"assume {_state_formula(rng, [], input_atoms, 1)}")
+    legend = ["  H = home"] + (["  G = goal"] if goal != home else [])
+    form_lines = [f"formation {f} = {FORMATIONS[f]}" for f in forms]
+    return "\n".join([
+        f"mission random_{seed}",
+        f"workspace {cols} x {rows} cell 1.0",
+        "map", *lines, "end",
+        "legend", *legend, "end",
+        *extra,
+        "swarm", "  robots 3", "  radius 0.1", "  separation 0.3", "  max_speed 5.0", "end",
+        *form_lines, *only, *input_decls, start, *clauses, "",
+    ])
+
+
+def random_missions(count: int, first_seed: int = 0) -> Iterator[tuple[int, Mission]]:
+    seed, made = first_seed, 0
+    while made < count:
+        result = load_text(random_mission_text(seed), f"random_{seed}.swarm")
+        if result.ok and result.mission is not None:
+            made += 1
+            yield seed, result.mission
+        seed += 1
+        if seed > first_seed + 20 * count:
+            raise RuntimeError("the random mission generator produces too few valid missions")

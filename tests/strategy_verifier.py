@@ -1,0 +1,144 @@
+"""An independent check of an explicit strategy, without omega or BDDs.
+
+`verify(mission, strategy)` walks the Mealy machine and returns a list of
+problems (empty when the strategy is correct):
+
+- every admissible start (start cells x initial valuations allowed by the
+  fixed input values and the initial assumptions) has an initial node, in the
+  start formation, and satisfies the initial guarantees;
+- from every node, a next valuation has a successor exactly when it keeps
+  every safety assumption; the successor was entered with that valuation;
+- every move is an edge of the DFTS, and keeps every safety guarantee
+  (evaluated over (state, inputs, next state, next inputs));
+- liveness: no cycle of the strategy graph visits every environment liveness
+  assumption but misses some system liveness guarantee. Checked exactly: for
+  each guarantee G, remove the nodes where G holds; no non-trivial strongly
+  connected component of what is left may contain, for every environment
+  liveness assumption, a node where it holds (such a component holds a cycle
+  through all of them, which the environment can force while meeting its
+  assumptions, and which never visits G).
+"""
+
+from __future__ import annotations
+
+import itertools
+from typing import Any
+
+import networkx as nx
+
+from swarmspec import formula as fm
+from swarmspec.dfts import build as build_dfts
+from swarmspec.mission import ClauseKind, Mission
+from swarmspec.strategy import NOT_ADMISSIBLE, Strategy
+
+State = tuple[tuple[int, int], str]
+
+
+def holds(f: fm.Formula, mission: Mission, state: State, values: dict[str, Any],
+          nstate: State | None = None, nvalues: dict[str, Any] | None = None) -> bool:
+    """Truth of a clause body; `next` switches to (nstate, nvalues)."""
+    if isinstance(f, fm.Const):
+        return f.value
+    if isinstance(f, fm.Atom):
+        if f.kind == "region":
+            return state[0] in mission.region(f.name).cells
+        if f.kind == "formation":
+            return state[1] == f.name
+        return values[f.name] is True
+    if isinstance(f, fm.Compare):
+        return (values[f.name] == f.value) == (f.op == "==")
+    if isinstance(f, fm.Not):
+        return not holds(f.operand, mission, state, values, nstate, nvalues)
+    if isinstance(f, fm.Next):
+        assert nstate is not None and nvalues is not None, "next in a state formula"
+        return holds(f.operand, mission, nstate, nvalues)
+    assert not isinstance(f, (fm.Always, fm.Eventually))
+    a = holds(f.left, mission, state, values, nstate, nvalues)
+    b = holds(f.right, mission, state, values, nstate, nvalues)
+    if isinstance(f, fm.And):
+        return a and b
+    if isinstance(f, fm.Or):
+        return a or b
+    if isinstance(f, fm.Implies):
+        return (not a) or b
+    return a == b
+
+
+def verify(mission: Mission, strategy: Strategy, max_problems: int = 10) -> list[str]:
+    problems: list[str] = []
+    dfts = build_dfts(mission)
+    names = [i.name for i in mission.inputs]
+    if tuple(names) != strategy.input_names:
+        return [f"input order {strategy.input_names} != {names}"]
+    vals = [dict(zip(names, v, strict=True)) for v in strategy.valuations]
+    expected_vals = list(itertools.product(*(i.domain for i in mission.inputs)))
+    if sorted(map(tuple, strategy.valuations), key=repr) != sorted(expected_vals, key=repr):
+        problems.append("the valuations are not the product of the input domains")
+    env_safety = [c.body for c in mission.assumptions if c.kind is ClauseKind.SAFETY]
+    sys_safety = [c.body for c in mission.guarantees if c.kind is ClauseKind.SAFETY]
+    init_assume = [c.body for c in mission.assumptions if c.kind is ClauseKind.INIT]
+    init_guar = [c.body for c in mission.guarantees if c.kind is ClauseKind.INIT]
+    env_live = [c.body for c in mission.assumptions if c.kind is ClauseKind.LIVENESS]
+    sys_live = [c.body for c in mission.guarantees if c.kind is ClauseKind.LIVENESS]
+
+    # initial nodes
+    f0 = mission.start.formation
+    for cell in mission.start.cells:
+        for v, values in enumerate(vals):
+            if any(i.initial is not None and values[i.name] != i.initial
+                   for i in mission.inputs):
+                continue
+            if not all(holds(a, mission, (cell, f0), values) for a in init_assume):
+                continue
+            node = strategy.initial_node(cell, v)
+            if node is None:
+                problems.append(f"no initial node for start {cell} valuation {values}")
+                continue
+            if strategy.outputs[node] != (cell, f0) or strategy.node_valuation[node] != v:
+                problems.append(f"initial node {node} is {strategy.outputs[node]}")
+            if not all(holds(g, mission, (cell, f0), values) for g in init_guar):
+                problems.append(f"an initial guarantee fails at start {cell} {values}")
+
+    # transitions
+    graph = nx.DiGraph()
+    graph.add_nodes_from(range(strategy.size))
+    for n in range(strategy.size):
+        state, values = strategy.outputs[n], vals[strategy.node_valuation[n]]
+        for w, nvalues in enumerate(vals):
+            admissible = all(holds(a, mission, state, values, state, nvalues)
+                             for a in env_safety)
+            m = strategy.successors[n][w]
+            if not admissible:
+                if m != NOT_ADMISSIBLE:
+                    problems.append(f"node {n}: successor for inadmissible valuation {nvalues}")
+                continue
+            if m == NOT_ADMISSIBLE or not 0 <= m < strategy.size:
+                problems.append(f"node {n} {state}: no successor for admissible {nvalues}")
+                continue
+            nstate = strategy.outputs[m]
+            if strategy.node_valuation[m] != w:
+                problems.append(f"node {m} entered with valuation {w} records "
+                                f"{strategy.node_valuation[m]}")
+            if not dfts.has_edge(state, nstate):
+                problems.append(f"node {n}: {state} -> {nstate} is not a DFTS edge")
+            for g in sys_safety:
+                if not holds(g, mission, state, values, nstate, nvalues):
+                    problems.append(f"node {n}: {state} -> {nstate} breaks {fm.to_text(g)}")
+            graph.add_edge(n, m)
+        if len(problems) >= max_problems:
+            return problems
+
+    # liveness
+    def true_at(f: fm.Formula, n: int) -> bool:
+        return holds(f, mission, strategy.outputs[n], vals[strategy.node_valuation[n]])
+
+    env_sets = [{n for n in graph if true_at(j, n)} for j in env_live]
+    for g in sys_live:
+        rest = graph.subgraph([n for n in graph if not true_at(g, n)])
+        for comp in nx.strongly_connected_components(rest):
+            nontrivial = len(comp) > 1 or any(rest.has_edge(n, n) for n in comp)
+            if nontrivial and all(comp & s for s in env_sets):
+                problems.append(f"a cycle through nodes {sorted(comp)[:5]}... meets every "
+                                f"assumption but never visits {fm.to_text(g)}")
+                break
+    return problems
