@@ -202,7 +202,7 @@ def summary(diagnostics: Sequence[Diagnostic]) -> str:
 CODES: dict[str, str] = {
     # E0xx: the text cannot be parsed
     "E001": "syntax error: an unexpected word, symbol or character",
-    "E002": "the file ends in the middle of a statement",
+    # (E002 is not used.)
     "E003": "a block (map, legend, swarm, control) is not closed by 'end'",
     "E004": "a statement ends too early: something is missing at the end of the line",
     "E005": "an expression is nested too deeply (limit MAX_NESTING)",

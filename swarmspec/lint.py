@@ -66,12 +66,16 @@ def unused_defines(tree: sx.File, mission: Mission) -> Iterator[Diagnostic]:
 
 def unreachable_regions(tree: sx.File, mission: Mission) -> Iterator[Diagnostic]:
     obstacles = mission.grid.obstacles
+    # A legend region is empty only when its glyph is missing from the map: W301 says so.
+    from_legend = {e.region.text for s in tree.statements if isinstance(s, sx.LegendStmt)
+                   for e in s.entries}
     for region in mission.regions:
         if region.name == OBSTACLE:
             continue
         if not region.cells:
-            yield warning("W705", f"region '{region.name}' has no cells: it is never true",
-                          region.span)
+            if region.name not in from_legend:
+                yield warning("W705", f"region '{region.name}' has no cells: it is never true",
+                              region.span)
         elif region.cells <= obstacles:
             yield warning("W703", f"region '{region.name}' lies entirely on obstacles: the swarm "
                                   "can never be there", region.span)

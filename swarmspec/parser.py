@@ -347,7 +347,7 @@ def _syntax_error(exc: UnexpectedInput, text: str, file: str) -> Diagnostic:
         return error("E001", f"unexpected character {shown}", span, suggestion=hint)
     if isinstance(exc, UnexpectedEOF):
         line = text.count("\n") or 1
-        return error("E002", "unexpected end of file", Span.point(file, line, 1),
+        return error("E001", "unexpected end of file", Span.point(file, line, 1),
                      suggestion=f"expected {_expected_text(set(exc.expected))}")
     return error("E001", "syntax error", Span.point(file, exc.line, exc.column))
 
@@ -393,7 +393,7 @@ def _unexpected_token(exc: UnexpectedToken, text: str, file: str) -> Diagnostic:
             return error("E003", f"the {kind} is not closed before the end of the file", span,
                          notes=notes,
                          suggestion="add a line holding only 'end' after the block's last entry")
-        return error("E002", "unexpected end of file", span,
+        return error("E001", "unexpected end of file", span,
                      suggestion=f"expected {_expected_text(expected)}")
     line = token.line or 1
     column = token.column or 1
@@ -403,6 +403,10 @@ def _unexpected_token(exc: UnexpectedToken, text: str, file: str) -> Diagnostic:
     at_end = token.type == "_NL"
     if at_end:
         span = Span.point(file, line, len(line_text) + 1)
+    if str(token.value) == "map" and _MAP_HEADER.match(line_text):
+        return error("E003", "the map block is not closed before the end of the file",
+                     Span(file, line, column, line, column + 3),
+                     suggestion="end the map with a line holding only 'end'")
     if token.type == "MAP_BLOCK" or str(token.value) == "map":
         return error("E001", "a map block is only allowed at the start of a line", span)
     if "MAP_BLOCK" in expected and not at_end:

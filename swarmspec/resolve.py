@@ -497,15 +497,19 @@ class _Resolver:
                                          "'robots N'"))
             return None
         if values["robots"] is None:
-            self.report(error("E101", "the swarm block does not say how many robots", span,
-                              suggestion="add a line 'robots N'"))
+            if self.robots_span is None:  # else its value was wrong, and said so
+                self.report(error("E101", "the swarm block does not say how many robots", span,
+                                  suggestion="add a line 'robots N'"))
             return None
         swarm = Swarm(int(values["robots"]), float(values["radius"]),  # type: ignore[arg-type]
                       float(values["separation"]), float(values["max_speed"]),  # type: ignore[arg-type]
                       span)
         if swarm.separation < 2 * swarm.radius:
+            where = self.separation_span or self.entry_spans.get(("swarm", "radius")) or span
             self.report(warning("W401", f"separation {swarm.separation:g} m is less than two robot "
-                                        f"radii ({2 * swarm.radius:g} m): robots may touch", span))
+                                        f"radii ({2 * swarm.radius:g} m): robots may touch",
+                                where, suggestion="separation is the minimum distance between "
+                                                  "robot centres: make it at least 2 x radius"))
         return swarm
 
     def control_block(self) -> Control:
@@ -657,8 +661,9 @@ class _Resolver:
             cells = sorted(self.cells_of(stmt.where.text))
             where_span = stmt.where.span
             if not cells:
-                self.report(error("E503", f"start region '{stmt.where.text}' has no cells",
-                                  where_span))
+                if self.grid is not None:  # else the workspace error already explains it
+                    self.report(error("E503", f"start region '{stmt.where.text}' has no cells",
+                                      where_span))
                 return None
         if self.grid is not None:
             blocked = [c for c in cells if c in self.grid.obstacles]
