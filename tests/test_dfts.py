@@ -1,0 +1,127 @@
+"""The DFTS: states and edges from geometry and `only` rules, explanations, speed."""
+
+from __future__ import annotations
+
+import time
+
+from swarmspec import dfts
+from swarmspec.frontend import load, load_text
+
+CORRIDOR = """mission corridor
+workspace 5 x 3 cell 1.0
+map
+  # # # # #
+  . . . . .
+  # # # # #
+end
+swarm
+  robots 3
+  radius 0.1
+  separation 0.3
+  max_speed 5.0
+end
+formation across = (0, -0.45) (0, 0) (0, 0.45)
+formation along = (-0.45, 0) (0, 0) (0.45, 0)
+formation ghost = (0, -2) (0, 0) (0, 2)
+start (2,1) along
+guarantee always eventually true
+"""
+
+
+def mission(text=CORRIDOR):
+    result = load_text(text, "corridor.swarm")
+    assert result.ok, result.diagnostics
+    return result.mission
+
+
+def test_paper_case_sizes():
+    m = load("specs/paper_case.swarm").mission
+    d = dfts.build(m)
+    assert (d.num_states, d.num_edges) == (51, 257)
+    assert not d.has_state((1, 0), "vertical")  # only horizon in corridor
+    assert d.has_state((1, 0), "horizon")
+    assert d.has_edge(((0, 0), "vertical"), ((0, 0), "horizon"))
+    assert not d.has_edge(((0, 0), "vertical"), ((1, 0), "vertical"))
+
+
+def test_corridor_admits_the_thin_formation_only():
+    d = dfts.build(mission())
+    assert [s for s in d.states() if s[1] == "across"] == []
+    assert len([s for s in d.states() if s[1] == "along"]) == 3  # end cells: wall
+    assert d.unusable_formations() == ("across", "ghost")
+
+
+def test_why_missing_names_robot_and_cell():
+    m = mission()
+    assert dfts.why_missing(m, (2, 1), "across") == \
+        "robot 1's disc at (2.50, 1.05) overlaps obstacle cell (2,0)"
+    assert dfts.why_missing(m, (0, 1), "along") == \
+        "robot 1's disc at (0.05, 1.50) leaves the workspace"
+    assert dfts.why_missing(m, (1, 1), "along") is None
+    assert dfts.why_missing(m, (1, 0), "along") == "cell (1,0) is an obstacle"
+
+
+def test_why_missing_only_rule():
+    m = load("specs/paper_case.swarm").mission
+    assert dfts.why_missing(m, (1, 0), "vertical") == \
+        "line 33: only horizon may be used in 'corridor', which contains (1,0)"
+
+
+def test_why_missing_edge():
+    m = load("specs/paper_case.swarm").mission
+    assert dfts.why_missing_edge(m, ((0, 0), "vertical"), ((2, 0), "vertical")).startswith(
+        "state (2,0) vertical does not exist")
+    assert dfts.why_missing_edge(m, ((0, 0), "vertical"), ((0, 1), "vertical")) is None
+    assert "two steps" in dfts.why_missing_edge(m, ((0, 0), "vertical"), ((0, 1), "triangle"))
+
+
+def test_switch_sweeps_between_offsets():
+    # rotating a long line in place sweeps through the wall even if both ends fit
+    text = CORRIDOR.replace("formation ghost = (0, -2) (0, 0) (0, 2)\n", "").replace(
+        "formation across = (0, -0.45) (0, 0) (0, 0.45)",
+        "formation across = (-0.3, 0.3) (0, 0) (0.3, -0.3)")
+    m = mission(text)
+    d = dfts.build(m)
+    assert d.has_state((2, 1), "across")
+    assert d.has_edge(((2, 1), "along"), ((2, 1), "across"))
+
+
+def test_networkx_graph_matches_arrays():
+    m = load("specs/paper_case.swarm").mission
+    d = dfts.build(m)
+    g = d.to_networkx()
+    assert g.number_of_nodes() == d.num_states
+    assert g.number_of_edges() == d.num_edges
+    attrs = g.nodes[((4, 3), "triangle")]
+    assert attrs["center"] == (4.5, 3.5)
+    assert attrs["labels"] == ("triangle",)
+    assert g.nodes[((3, 3), "triangle")]["labels"] == ("goal", "triangle")
+    for u, v in g.edges:
+        assert g.has_edge(v, u)  # moves and switches are reversible here
+
+
+def test_large_map_builds_fast():
+    rows = "\n".join("  " + " ".join("#" if (c * 7 + r * 3) % 11 == 0 else "." for c in range(256))
+                     for r in range(256))
+    text = f"""mission big
+workspace 256 x 256 cell 1.0
+map
+{rows}
+end
+swarm
+  robots 3
+  radius 0.05
+  separation 0.3
+  max_speed 5.0
+end
+formation h = (-0.35, 0) (0, 0) (0.35, 0)
+formation v = (0, -0.35) (0, 0) (0, 0.35)
+formation t = (0, 0.3) (-0.26, -0.15) (0.26, -0.15)
+start (1,1) v
+guarantee always eventually true
+"""
+    m = mission(text)
+    t = time.perf_counter()
+    d = dfts.build(m)
+    assert time.perf_counter() - t < 2.0
+    assert d.num_states == 3 * (256 * 256 - len(m.grid.obstacles))
