@@ -1,0 +1,535 @@
+"""Figures of a mission and a recorded run (matplotlib, Agg backend, PNG / GIF).
+
+  plot_map(ax, mission)            the workspace in the paper's colours (Fig. 1 background)
+  plot_run(mission, run, path)     trajectories and formation snapshots
+  plot_strip(mission, run, path)   Fig. 1: the run in time panels, inputs in the captions
+  plot_abstract(mission, run, path)  Fig. 2: one grid plane per formation, the abstract run
+  plot_waypoint(positions, ...)    Fig. 3: one waypoint reached past a round obstacle
+  fig3_trajectory()                the Fig. 3 scenario simulated with the refinement QP
+  animate(mission, run, path)      a GIF of the run (at most `max_frames` frames)
+  figures(mission, run, directory) all of the above for one run
+
+Colours: a region whose name looks like a start (home, start, dock, base, ...)
+is yellow, one that looks like a goal (goal, target, ...) blue, obstacles red,
+every other region a light colour from a palette, labelled with its name.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Sequence
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.axes import Axes  # noqa: E402
+from matplotlib.collections import PatchCollection  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
+from matplotlib.lines import Line2D  # noqa: E402
+from matplotlib.patches import Circle, Patch, Rectangle  # noqa: E402
+
+from swarmspec.mission import OBSTACLE, Mission, Region  # noqa: E402
+from swarmspec.record import Run  # noqa: E402
+
+HOME_COLOR = "#f7d33c"      # yellow
+GOAL_COLOR = "#3f7fd6"      # blue
+OBSTACLE_COLOR = "#d93b30"  # red
+FREE_COLOR = "#ffffff"
+GRID_COLOR = "#9a9a9a"
+WAYPOINT_COLOR = "#3aa655"  # green (Fig. 3)
+PATH_COLOR = "#1f4fd1"      # the abstract run (Fig. 2)
+PALETTE = ("#bfe3b4", "#d9c8ec", "#ffd9b0", "#b9e3e8", "#f3c4d6", "#e0e0a8", "#c9d7f2")
+ROBOT_COLORS = ("#1b9e77", "#d95f02", "#7570b3", "#e7298a", "#66a61e", "#e6ab02",
+                "#a6761d", "#666666", "#1f78b4", "#b2df8a")
+
+_HOME = re.compile(r"home|start|dock|base|depot|charg|origin|nest|launch", re.I)
+_GOAL = re.compile(r"goal|target|dest|finish|exit|sink", re.I)
+
+
+def robot_color(i: int) -> str:
+    return ROBOT_COLORS[i % len(ROBOT_COLORS)]
+
+
+def region_color(name: str, index: int = 0) -> str:
+    """The fill colour of a region named `name` (the index picks the palette entry)."""
+    if name == OBSTACLE:
+        return OBSTACLE_COLOR
+    if _HOME.search(name):
+        return HOME_COLOR
+    if _GOAL.search(name):
+        return GOAL_COLOR
+    return PALETTE[index % len(PALETTE)]
+
+
+def _rank(region: Region) -> int:
+    """Drawing order: light regions first, then home/goal, obstacles last (on top)."""
+    if region.name == OBSTACLE:
+        return 3
+    if _HOME.search(region.name) or _GOAL.search(region.name):
+        return 2
+    return 1
+
+
+def _region_colors(mission: Mission) -> dict[str, str]:
+    colors, light = {}, 0
+    for region in mission.regions:
+        colors[region.name] = region_color(region.name, light)
+        if _rank(region) == 1:
+            light += 1
+    return colors
+
+
+def _label_cell(cells: Sequence[tuple[int, int]], used: set[tuple[int, int]]
+                ) -> tuple[int, int] | None:
+    """The cell of a region nearest its centroid that has no label yet."""
+    free = [c for c in cells if c not in used] or list(cells)
+    if not free:
+        return None
+    cx = sum(c for c, _ in cells) / len(cells)
+    cy = sum(r for _, r in cells) / len(cells)
+    return min(free, key=lambda c: ((c[0] - cx) ** 2 + (c[1] - cy) ** 2, c))
+
+
+def plot_map(ax: Axes, mission: Mission, *, labels: bool = True, legend: bool = False,
+             alpha: float = 1.0) -> dict[str, str]:
+    """Draw the workspace on `ax`; returns region name -> colour (for legends)."""
+    grid = mission.grid
+    s = grid.cell_size
+    colors = _region_colors(mission)
+    ax.add_patch(Rectangle((0, 0), grid.width, grid.height, facecolor=FREE_COLOR,
+                           edgecolor="none", zorder=0))
+    used: set[tuple[int, int]] = set()
+    texts = []
+    for region in sorted(mission.regions, key=_rank):
+        cells = sorted(c for c in region.cells if grid.contains(c))
+        if not cells:
+            continue
+        if region.name != OBSTACLE:
+            cells = [c for c in cells if c not in grid.obstacles] or cells
+        patches = [Rectangle((c * s, r * s), s, s) for c, r in cells]
+        ax.add_collection(PatchCollection(patches, facecolor=colors[region.name],
+                                          edgecolor="none", alpha=alpha, zorder=1 + _rank(region)
+                                          * 0.1))
+        if labels and region.name != OBSTACLE:
+            cell = _label_cell(cells, used)
+            if cell is not None:
+                used.add(cell)
+                texts.append((cell, region.name, _rank(region) == 2))
+    fontsize = max(5.0, min(9.0, 60.0 / max(grid.columns, grid.rows)))
+    for (c, r), name, strong in texts:  # in the cell's upper left corner, clear of robots
+        color = "white" if strong and region_color(name) == GOAL_COLOR else "#222222"
+        ax.text((c + 0.06) * s, (r + 0.94) * s, _short(name), ha="left", va="top",
+                fontsize=fontsize, color=color, zorder=2.5,
+                fontweight="bold" if strong else "normal")
+    # grid lines on every cell boundary
+    for c in range(grid.columns + 1):
+        ax.plot([c * s, c * s], [0, grid.height], color=GRID_COLOR, lw=0.6, zorder=2.6)
+    for r in range(grid.rows + 1):
+        ax.plot([0, grid.width], [r * s, r * s], color=GRID_COLOR, lw=0.6, zorder=2.6)
+    ax.add_patch(Rectangle((0, 0), grid.width, grid.height, fill=False, edgecolor="black",
+                           lw=1.2, zorder=2.7))
+    ax.set_xlim(0, grid.width)
+    ax.set_ylim(0, grid.height)
+    ax.set_aspect("equal")
+    step = _tick_step(max(grid.width, grid.height))
+    ax.set_xticks(np.arange(0, grid.width + 1e-9, step))
+    ax.set_yticks(np.arange(0, grid.height + 1e-9, step))
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    if legend:
+        ax.legend(handles=region_handles(mission), loc="upper left",
+                  bbox_to_anchor=(1.02, 1.0), fontsize=8, frameon=False)
+    return colors
+
+
+def _short(name: str) -> str:
+    return name if len(name) <= 9 else name[:8] + "."
+
+
+def _tick_step(extent: float) -> float:
+    for step in (0.5, 1, 2, 5, 10, 20, 50, 100):
+        if extent / step <= 6:
+            return float(step)
+    return 200.0
+
+
+def region_handles(mission: Mission) -> list[Patch]:
+    colors = _region_colors(mission)
+    handles = []
+    for region in sorted(mission.regions, key=lambda r: -_rank(r)):
+        if region.cells:
+            handles.append(Patch(facecolor=colors[region.name], edgecolor=GRID_COLOR,
+                                 label=region.name))
+    return handles
+
+
+# -- robots and formations ------------------------------------------------------------
+
+def draw_swarm(ax: Axes, points: np.ndarray, radius: float, *, alpha: float = 1.0,
+               polygon: bool = True, zorder: float = 5.0) -> None:
+    """Robots as discs of their real radius and the formation as a dotted polygon."""
+    pts = np.asarray(points, dtype=float)
+    if polygon and len(pts) >= 2:
+        closed = np.vstack([pts, pts[:1]]) if len(pts) >= 3 else pts
+        ax.plot(closed[:, 0], closed[:, 1], ls=":", color="black", lw=1.1, alpha=alpha,
+                zorder=zorder - 0.5)
+    for i, (x, y) in enumerate(pts):
+        ax.add_patch(Circle((x, y), max(radius, 1e-3), facecolor=robot_color(i),
+                            edgecolor="black", lw=0.5, alpha=alpha, zorder=zorder))
+
+
+def snapshot_indices(run: Run, limit: int = 8) -> list[int]:
+    """Samples worth a formation snapshot: the start, every reached formation change, the end."""
+    times = run.times
+    picks = [0]
+    word = run.word
+    for k in range(1, len(word)):
+        if word[k].formation != word[k - 1].formation and word[k].time_reached is not None:
+            picks.append(int(np.searchsorted(times, word[k].time_reached)))
+    picks.append(len(times) - 1)
+    picks = sorted({min(max(p, 0), len(times) - 1) for p in picks})
+    if len(picks) > limit:
+        inner = picks[1:-1]
+        keep = np.linspace(0, len(inner) - 1, limit - 2).round().astype(int)
+        picks = [picks[0], *[inner[i] for i in sorted(set(keep))], picks[-1]]
+    return picks
+
+
+def _trajectories(ax: Axes, positions: np.ndarray, lw: float = 1.4,
+                  alpha: float = 1.0) -> None:
+    for i in range(positions.shape[1]):
+        ax.plot(positions[:, i, 0], positions[:, i, 1], color=robot_color(i), lw=lw,
+                alpha=alpha, zorder=4, solid_capstyle="round")
+
+
+def _robot_handles(robots: int, limit: int = 6) -> list[Line2D]:
+    handles = [Line2D([], [], color=robot_color(i), lw=2, label=f"robot {i}")
+               for i in range(min(robots, limit))]
+    if robots > limit:
+        handles.append(Line2D([], [], color="none", label=f"... {robots} robots"))
+    return handles
+
+
+def _formation_handle() -> Line2D:
+    return Line2D([], [], ls=":", color="black", marker="o", markersize=4,
+                  markerfacecolor="#bbbbbb", label="formation snapshot")
+
+
+def _inputs_text(run: Run, sample: int) -> str:
+    if not run.input_names:
+        return "no inputs"
+    values = run.valuations[int(run.valuation_index[sample])]
+    return ", ".join(f'"{n}": {v}' for n, v in zip(run.input_names, values, strict=True))
+
+
+def _figure(width: float, height: float) -> Figure:
+    return plt.figure(figsize=(width, height), dpi=110)
+
+
+def _save(fig: Figure, path: str | Path) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, format="png", bbox_inches="tight")
+    plt.close(fig)
+    return path
+
+
+def plot_run(mission: Mission, run: Run, path: str | Path, *, snapshots: int = 8) -> Path:
+    """The map, every robot's trajectory, and formation snapshots at formation changes."""
+    fig = _figure(7.6, 5.6)
+    ax = fig.add_subplot(1, 1, 1)
+    plot_map(ax, mission)
+    _trajectories(ax, run.positions)
+    for k in snapshot_indices(run, snapshots):
+        draw_swarm(ax, run.positions[k], mission.swarm.radius)
+    handles = [*_robot_handles(run.robots), _formation_handle(), *region_handles(mission)]
+    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8,
+              frameon=False)
+    steps = max(0, len(run.word) - 1)
+    ax.set_title(f"{mission.name}: {run.robots} robots, {steps} abstract steps, "
+                 f"{run.duration:.1f} s", fontsize=10)
+    return _save(fig, path)
+
+
+def strip_bounds(run: Run, panels: int = 5) -> list[tuple[int, int]]:
+    """Sample ranges [a, b] of the panels: split at input changes first, then at reached
+    waypoints in the middle of the longest panels."""
+    n = len(run.times)
+    panels = max(1, min(panels, n - 1 if n > 1 else 1))
+    changes = [int(k) for k in np.flatnonzero(np.diff(run.valuation_index)) + 1]
+    cuts: list[int] = []
+    if len(changes) > panels - 1:
+        keep = np.linspace(0, len(changes) - 1, panels - 1).round().astype(int)
+        cuts = sorted({changes[i] for i in keep})
+    else:
+        cuts = list(changes)
+    reached = sorted({int(np.searchsorted(run.times, x.time_reached)) for x in run.word
+                      if x.time_reached is not None} - {0})
+    reached = [k for k in reached if 0 < k < n - 1]
+    while len(cuts) < panels - 1:
+        edges = [0, *sorted(cuts), n - 1]
+        spans = sorted(zip(edges, edges[1:], strict=False), key=lambda e: e[0] - e[1])
+        placed = False
+        for a, b in spans:
+            middle = (a + b) / 2
+            inside = [k for k in reached if a + 1 < k < b - 1 and k not in cuts]
+            if inside:
+                cuts.append(min(inside, key=lambda k: abs(k - middle)))
+                placed = True
+                break
+        if not placed:
+            a, b = spans[0]
+            if b - a < 2:
+                break
+            cuts.append((a + b) // 2)
+    edges = [0, *sorted(set(cuts)), n - 1]
+    return [(a, b) for a, b in zip(edges, edges[1:], strict=False) if b > a]
+
+
+def plot_strip(mission: Mission, run: Run, path: str | Path, panels: int = 5) -> Path:
+    """Fig. 1: the run split in time; each panel shows its trajectory segment, the
+    formation at its end, and the input values in its caption."""
+    bounds = strip_bounds(run, panels)
+    count = len(bounds)
+    fig = _figure(2.9 * count + 0.4, 3.9)
+    axes = fig.subplots(1, count, squeeze=False)[0]
+    for p, (ax, (a, b)) in enumerate(zip(axes, bounds, strict=True)):
+        plot_map(ax, mission, labels=False)
+        _trajectories(ax, run.positions[: a + 1], lw=0.8, alpha=0.25)
+        _trajectories(ax, run.positions[a: b + 1], lw=1.5)
+        draw_swarm(ax, run.positions[a], mission.swarm.radius, alpha=0.35, polygon=False)
+        draw_swarm(ax, run.positions[b], mission.swarm.radius)
+        target = run.formation_names[int(run.target_formations[max(a, b - 1)])]
+        ax.set_title(f"t = {run.times[a]:.1f}–{run.times[b]:.1f} s, {target}", fontsize=9)
+        caption = _inputs_text(run, max(a, b - 1))  # b is the first sample of the next panel
+        ax.set_xlabel(f"x [m]\n({chr(ord('a') + p)}) {caption}", fontsize=9)
+        if p:
+            ax.set_ylabel("")
+        ax.tick_params(labelsize=7)
+    handles = [*_robot_handles(run.robots), _formation_handle(), *region_handles(mission)]
+    fig.legend(handles=handles, loc="lower center", ncol=min(len(handles), 8), fontsize=8,
+               frameon=False, bbox_to_anchor=(0.5, -0.02))
+    fig.suptitle(f"{mission.name}: the run in {count} panels", fontsize=10)
+    fig.tight_layout(rect=(0, 0.07, 1, 1.02))
+    return _save(fig, path)
+
+
+def plot_abstract(mission: Mission, run: Run, path: str | Path) -> Path:
+    """Fig. 2: the abstract state space W x F as one grid plane per formation, stacked
+    along z; the run's abstract states as a blue path, the waypoints as red dots."""
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    grid = mission.grid
+    s = grid.cell_size
+    colors = _region_colors(mission)
+    names = list(mission.formation_names)
+    fig = _figure(7.0, 6.4)
+    ax = fig.add_subplot(1, 1, 1, projection="3d", computed_zorder=False)
+    special = {}
+    for region in sorted(mission.regions, key=_rank):
+        if _rank(region) >= 2:
+            for cell in region.cells:
+                special[cell] = colors[region.name]
+    for z in range(len(names)):
+        polys, faces = [], []
+        for r in range(grid.rows):
+            for c in range(grid.columns):
+                x0, y0 = c * s, r * s
+                polys.append([(x0, y0, z), (x0 + s, y0, z), (x0 + s, y0 + s, z),
+                              (x0, y0 + s, z)])
+                faces.append(special.get((c, r), "#f2f2f2"))
+        ax.add_collection3d(Poly3DCollection(polys, facecolors=faces, edgecolors="#888888",
+                                             linewidths=0.4, alpha=0.55))
+    path_pts = np.array([(*grid.center(x.cell), names.index(x.formation))
+                         for x in run.word if x.formation in names])
+    if len(path_pts):
+        ax.plot(path_pts[:, 0], path_pts[:, 1], path_pts[:, 2], color=PATH_COLOR, lw=2.0,
+                label="abstract run", zorder=10)
+        ax.scatter(path_pts[:, 0], path_pts[:, 1], path_pts[:, 2], color="red", s=26,
+                   depthshade=False, label="waypoints", zorder=11)
+    ax.set_xlim(0, grid.width)
+    ax.set_ylim(0, grid.height)
+    ax.set_zlim(-0.2, len(names) - 0.8)
+    ax.set_zticks(range(len(names)))
+    ax.set_zticklabels(names, fontsize=8)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_zlabel("formation", labelpad=12)
+    try:
+        ax.set_box_aspect((grid.width, grid.height, max(grid.width, grid.height) * 0.8))
+    except AttributeError:  # pragma: no cover - old matplotlib
+        pass
+    ax.view_init(elev=22, azim=-58)
+    handles = [Line2D([], [], color=PATH_COLOR, lw=2, label="abstract run"),
+               Line2D([], [], color="red", marker="o", ls="none", label="waypoints"),
+               *[h for h in region_handles(mission) if h.get_label() in
+                 {r.name for r in mission.regions if _rank(r) >= 2}]]
+    ax.legend(handles=handles, loc="upper left", fontsize=8, frameon=False)
+    ax.set_title(f"{mission.name}: {len(run.word)} abstract states on "
+                 f"{len(names)} formation planes", fontsize=10)
+    return _save(fig, path)
+
+
+def plot_waypoint(positions: np.ndarray, obstacle_center: Sequence[float],
+                  obstacle_radius: float, waypoint: Sequence[float], waypoint_radius: float,
+                  path: str | Path, *, times: np.ndarray | None = None,
+                  robot_radius: float = 0.05, settle_time: float | None = None,
+                  snapshots: int = 4, title: str | None = None) -> Path:
+    """Fig. 3: robot trajectories (solid), the formation (dotted) at a few instants, the
+    red round obstacle, the green waypoint region, the start O and the waypoint."""
+    x = np.asarray(positions, dtype=float)
+    fig = _figure(5.6, 5.2)
+    ax = fig.add_subplot(1, 1, 1)
+    ax.add_patch(Circle(tuple(obstacle_center), obstacle_radius, facecolor=OBSTACLE_COLOR,
+                        alpha=0.85, edgecolor="none", zorder=1))
+    ax.add_patch(Circle(tuple(waypoint), waypoint_radius, facecolor=WAYPOINT_COLOR,
+                        alpha=0.45, edgecolor=WAYPOINT_COLOR, zorder=1))
+    _trajectories(ax, x, lw=1.6)
+    picks = sorted({int(round(v)) for v in np.linspace(0, len(x) - 1, max(2, snapshots))})
+    for k in picks:
+        draw_swarm(ax, x[k], robot_radius, alpha=0.5 if k not in (0, len(x) - 1) else 1.0)
+    start = x[0].mean(axis=0)
+    ax.plot(*start, "ko", ms=5, zorder=7)
+    ax.annotate("O", start, xytext=(-10, -12), textcoords="offset points", fontsize=11)
+    ax.plot(*waypoint, "k^", ms=6, zorder=7)
+    ax.annotate("Waypoint", tuple(waypoint), xytext=(0, waypoint_radius * 0 + 12),
+                textcoords="offset points", ha="center", fontsize=10)
+    ax.annotate("Obstacle", tuple(obstacle_center), ha="center", va="center", fontsize=10,
+                color="white", fontweight="bold")
+    pad = 0.3
+    lo = np.minimum(x.reshape(-1, 2).min(axis=0),
+                    np.minimum(np.asarray(obstacle_center) - obstacle_radius,
+                               np.asarray(waypoint) - waypoint_radius)) - pad
+    hi = np.maximum(x.reshape(-1, 2).max(axis=0),
+                    np.maximum(np.asarray(obstacle_center) + obstacle_radius,
+                               np.asarray(waypoint) + waypoint_radius)) + pad
+    ax.set_xlim(lo[0], hi[0])
+    ax.set_ylim(lo[1], hi[1])
+    ax.set_aspect("equal")
+    ax.grid(True, color="#dddddd", lw=0.5)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    handles = [*_robot_handles(x.shape[1]), _formation_handle(),
+               Patch(facecolor=OBSTACLE_COLOR, label="obstacle"),
+               Patch(facecolor=WAYPOINT_COLOR, alpha=0.45, label="waypoint region")]
+    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8,
+              frameon=False)
+    if title is None:
+        title = "one waypoint in fixed time"
+        if times is not None and len(times):
+            title += f": {float(times[-1] - times[0]):.2f} s"
+            if settle_time is not None:
+                title += f" (T_ud = {settle_time:g} s)"
+    ax.set_title(title, fontsize=10)
+    return _save(fig, path)
+
+
+FIG3 = {
+    "start": (0.6, 0.6),
+    "start_offsets": ((-0.35, 0.0), (0.0, 0.0), (0.35, 0.0)),
+    "waypoint": (4.2, 4.2),
+    "offsets": ((0.0, 0.3), (-0.26, -0.15), (0.26, -0.15)),
+    "obstacle": (2.3, 2.4),
+    "obstacle_radius": 0.7,
+    "robot_radius": 0.05,
+    "settle_time": 4.0,
+}
+"""The Fig. 3 scenario: from O in a line to the triangle at the waypoint past a disc."""
+
+
+def fig3_trajectory(dt: float = 0.02, horizon: float = 6.0, **params: float
+                    ) -> tuple[np.ndarray, np.ndarray, bool]:
+    """Simulate Fig. 3 with the refinement QP (`refine.qp.FormationQp`, one ellipse slot
+    for the obstacle). Returns (times, positions (T, r, 2), reached)."""
+    from swarmspec.refine.qp import FormationQp, QpParams, disc_obstacle, reached
+
+    sc = FIG3
+    settings = dict(robots=3, max_speed=5.0, separation=0.3, radius=sc["robot_radius"],
+                    settle_time=sc["settle_time"], ellipses=1)
+    settings.update(params)
+    p = QpParams(**settings)  # type: ignore[arg-type]
+    qp = FormationQp(p)
+    offsets = np.asarray(sc["offsets"])
+    x = np.asarray(sc["start"]) + np.asarray(sc["start_offsets"])
+    ellipse = [disc_obstacle(sc["obstacle"], sc["obstacle_radius"], sc["robot_radius"])]
+    times, traj = [0.0], [x.copy()]
+    done = False
+    for k in range(int(round(horizon / dt))):
+        if reached(x, sc["waypoint"], offsets, p.goal_tolerance, p.formation_tolerance):
+            done = True
+            break
+        result = qp.solve(x, sc["waypoint"], offsets, ellipses=ellipse)
+        x = x + dt * result.u
+        times.append((k + 1) * dt)
+        traj.append(x.copy())
+    return np.asarray(times), np.asarray(traj), done
+
+
+def plot_fig3(path: str | Path) -> Path:
+    """Fig. 3 from `fig3_trajectory` (needs casadi)."""
+    times, traj, _ = fig3_trajectory()
+    sc = FIG3
+    return plot_waypoint(traj, sc["obstacle"], sc["obstacle_radius"], sc["waypoint"], 0.15,
+                         path, times=times, robot_radius=sc["robot_radius"],
+                         settle_time=sc["settle_time"])
+
+
+def animate(mission: Mission, run: Run, path: str | Path, *, max_frames: int = 200,
+            fps: int = 10, trail: float = 3.0, dpi: int = 80) -> Path:
+    """A GIF of the run (Pillow writer): robots, trails of `trail` seconds, the formation,
+    and the current target and inputs in the title."""
+    from matplotlib.animation import FuncAnimation, PillowWriter
+
+    n = len(run.times)
+    frames = np.unique(np.linspace(0, n - 1, max(1, min(max_frames, n))).round().astype(int))
+    fig = plt.figure(figsize=(5.6, 5.0), dpi=dpi)
+    ax = fig.add_subplot(1, 1, 1)
+    plot_map(ax, mission)
+    r = run.robots
+    radius = max(mission.swarm.radius, 1e-3)
+    trails = [ax.plot([], [], color=robot_color(i), lw=1.2, zorder=4)[0] for i in range(r)]
+    discs = [ax.add_patch(Circle((0, 0), radius, facecolor=robot_color(i), edgecolor="black",
+                                 lw=0.5, zorder=5)) for i in range(r)]
+    outline = ax.plot([], [], ls=":", color="black", lw=1.1, zorder=4.5)[0]
+    target = ax.add_patch(Rectangle((0, 0), mission.grid.cell_size, mission.grid.cell_size,
+                                    fill=False, edgecolor="black", lw=1.8, ls="--", zorder=3))
+    title = ax.set_title("", fontsize=9)
+    span = max(1, int(round(trail / max(run.dt, 1e-9))))
+
+    def update(k: int) -> list[object]:
+        a = max(0, k - span)
+        for i in range(r):
+            trails[i].set_data(run.positions[a:k + 1, i, 0], run.positions[a:k + 1, i, 1])
+            discs[i].center = tuple(run.positions[k, i])
+        pts = run.positions[k]
+        closed = np.vstack([pts, pts[:1]]) if r >= 3 else pts
+        outline.set_data(closed[:, 0], closed[:, 1])
+        c, rr = (int(v) for v in run.target_cells[k])
+        s = mission.grid.cell_size
+        target.set_xy((c * s, rr * s))
+        form = run.formation_names[int(run.target_formations[k])]
+        title.set_text(f"t = {run.times[k]:5.1f} s   target ({c}, {rr}) {form}\n"
+                       f"{_inputs_text(run, k)}")
+        return [*trails, *discs, outline, target, title]
+
+    anim = FuncAnimation(fig, update, frames=[int(k) for k in frames], blit=False)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    anim.save(str(path), writer=PillowWriter(fps=fps), dpi=dpi)
+    plt.close(fig)
+    return path
+
+
+def figures(mission: Mission, run: Run, directory: str | Path, *, gif: bool = True,
+            max_frames: int = 200) -> list[Path]:
+    """run.png, strip.png, abstract.png (and run.gif) in `directory`."""
+    d = Path(directory)
+    out = [plot_run(mission, run, d / "run.png"), plot_strip(mission, run, d / "strip.png"),
+           plot_abstract(mission, run, d / "abstract.png")]
+    if gif:
+        out.append(animate(mission, run, d / "run.gif", max_frames=max_frames))
+    return out
