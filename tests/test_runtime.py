@@ -1,0 +1,187 @@
+"""The controller API of ../shared/design/controller-api.md, bullet by bullet, on real modules."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from types import ModuleType
+
+import numpy as np
+import pytest
+
+from swarmspec import codegen
+from swarmspec.frontend import load, load_text
+from swarmspec.simulate import load_module
+from swarmspec.synth import synthesize
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def build_module(tmp_path: Path, mission_path: Path | None = None, text: str | None = None,
+                 name: str = "ctl_under_test") -> ModuleType:
+    result = load(mission_path) if mission_path else load_text(text or "", "t.swarm")
+    assert result.mission is not None, result.diagnostics
+    synthesis = synthesize(result.mission)
+    assert synthesis.strategy is not None
+    out = tmp_path / f"{name}.py"
+    out.write_text(codegen.render_module(result.mission, synthesis.strategy, module_name=name,
+                                         source_file="t.swarm", command="test"), "utf-8")
+    return load_module(out)
+
+
+@pytest.fixture(scope="module")
+def paper(tmp_path_factory: pytest.TempPathFactory) -> ModuleType:
+    return build_module(tmp_path_factory.mktemp("paper"), ROOT / "specs" / "paper_case.swarm")
+
+
+def test_module_level_names(paper: ModuleType) -> None:
+    m = paper.MISSION
+    assert set(m) >= {"name", "grid", "regions", "formations", "inputs", "start", "params"}
+    assert m["grid"] == {"columns": 5, "rows": 5, "cell": 1.0}
+    assert m["regions"]["home"] == [[0, 0]]
+    assert m["formations"]["triangle"] == [[0.0, 0.3], [-0.26, -0.15], [0.26, -0.15]]
+    assert m["inputs"] == {"battery": [False, True]}
+    text = (ROOT / "specs" / "paper_case.swarm").read_bytes()
+    import hashlib
+    assert paper.SOURCE_SHA256 == hashlib.sha256(text).hexdigest()
+    assert issubclass(paper.AssumptionViolation, Exception)
+
+
+def test_start_positions_are_the_start_cell_plus_offsets(paper: ModuleType) -> None:
+    ctl = paper.Controller()
+    assert ctl.robots == 3
+    p0 = ctl.start_positions()
+    assert p0.shape == (3, 2)
+    np.testing.assert_allclose(p0, np.array([[0.5, 0.15], [0.5, 0.5], [0.5, 0.85]]))
+
+
+def test_reset_sets_the_initial_state(paper: ModuleType) -> None:
+    ctl = paper.Controller()
+    ctl.reset(ctl.start_positions(), {"battery": True})
+    assert ctl.state == ((0, 0), "vertical")
+    assert ctl.target == ((0, 0), "vertical")
+    assert ctl.stats["abstract_steps"] == 0
+
+
+@pytest.mark.parametrize("positions, message", [
+    (np.zeros((2, 2)), "shape"),
+    (np.full((3, 2), np.nan), "finite"),
+    ("nonsense", "array"),
+    (np.array([[3.5, 3.5], [3.5, 3.6], [3.5, 3.4]]), "starts in"),
+])
+def test_reset_rejects_bad_positions(paper: ModuleType, positions: object, message: str) -> None:
+    with pytest.raises(ValueError, match=message):
+        paper.Controller().reset(positions, {"battery": True})
+
+
+@pytest.mark.parametrize("inputs, message", [
+    ({"batery": True}, "unknown input 'batery'"),
+    ({}, "missing input 'battery'"),
+    ({"battery": "yes"}, "input 'battery' is a bool"),
+    ({"battery": 1}, "input 'battery' is a bool"),
+    (["battery"], "dict"),
+])
+def test_bad_inputs_raise_value_error_naming_them(paper: ModuleType, inputs: object,
+                                                  message: str) -> None:
+    ctl = paper.Controller()
+    with pytest.raises(ValueError, match=message):
+        ctl.reset(ctl.start_positions(), inputs)  # type: ignore[arg-type]
+    ctl.reset(ctl.start_positions(), {"battery": True})
+    with pytest.raises(ValueError, match=message):
+        ctl.step(ctl.start_positions(), inputs)  # type: ignore[arg-type]
+
+
+def test_step_is_a_bounded_feedback_law_that_follows_the_strategy(paper: ModuleType) -> None:
+    ctl = paper.Controller()
+    x = ctl.start_positions()
+    ctl.reset(x, {"battery": True})
+    visited = set()
+    for _ in range(3000):
+        u = ctl.step(x, {"battery": True})
+        assert u.shape == (3, 2)
+        assert np.all(np.hypot(u[:, 0], u[:, 1]) <= 5.0 + 1e-9)
+        x = x + 0.01 * u
+        visited.add(ctl.state)
+    assert ((3, 3), "triangle") in visited, "the swarm never reached the goal in triangle"
+    assert ctl.stats["abstract_steps"] >= 6
+    assert ctl.stats["qp_solves"] == 3000
+    assert ctl.stats["qp_failures"] == 0
+    # A feedback law: the same positions give the same command.
+    again = paper.Controller()
+    again.reset(ctl.start_positions(), {"battery": True})
+    p = ctl.start_positions() + 0.01
+    np.testing.assert_array_equal(again.step(p, {"battery": True}),
+                                  again.step(p, {"battery": True}))
+
+
+def test_inputs_are_only_read_when_the_target_is_reached(paper: ModuleType) -> None:
+    ctl = paper.Controller()
+    x = ctl.start_positions()
+    ctl.reset(x, {"battery": True})
+    ctl.step(x, {"battery": True})  # reached the start: takes the first move
+    target = ctl.target
+    far = x + np.array([0.0, 0.0])  # not at the new target unless it is a pure stay
+    if ctl.at_target(far):
+        pytest.skip("first move is a stay")
+    ctl.step(far, {"battery": False})
+    assert ctl.target == target
+
+
+def drive_home_with_flat_battery(module: ModuleType, mode: str) -> object:
+    """Drain the battery away from home, then claim it recharged before reaching home."""
+    ctl = module.Controller(on_assumption_violation=mode)
+    x = ctl.start_positions()
+    ctl.reset(x, {"battery": True})
+    battery = True
+    for _ in range(4000):
+        if ctl.at_target(x) and ctl.state is not None and ctl.state[0] != (0, 0):
+            # Away from home: drain, then (illegally) restore it while still away.
+            battery = not battery
+        x = x + 0.01 * ctl.step(x, {"battery": battery})
+    return ctl
+
+
+def test_assumption_violation_raises(paper: ModuleType) -> None:
+    with pytest.raises(paper.AssumptionViolation, match="break an assumption"):
+        drive_home_with_flat_battery(paper, "raise")
+
+
+def test_hold_mode_records_violations_and_keeps_going(paper: ModuleType) -> None:
+    ctl = drive_home_with_flat_battery(paper, "hold")
+    assert ctl.stats["assumption_violations"] > 0  # type: ignore[attr-defined]
+    assert ctl.violations and "break an assumption" in ctl.violations[0]  # type: ignore[attr-defined]
+
+
+def test_bad_option_is_a_value_error(paper: ModuleType) -> None:
+    with pytest.raises(ValueError, match="on_assumption_violation"):
+        paper.Controller(on_assumption_violation="ignore")
+    with pytest.raises(ValueError, match="unknown controller option 'sovler'"):
+        paper.Controller(sovler="osqp")
+
+
+@pytest.mark.filterwarnings("ignore:overflow:RuntimeWarning")
+def test_qp_failure_gives_a_stop_command_and_a_count(paper: ModuleType) -> None:
+    ctl = paper.Controller()
+    x = ctl.start_positions()
+    ctl.reset(x, {"battery": True})
+    # Coordinates so large that every barrier value overflows: no solver can solve that QP.
+    huge = np.full((3, 2), 1e200) + np.arange(6).reshape(3, 2)
+    u = ctl.step(huge, {"battery": True})
+    np.testing.assert_array_equal(u, np.zeros((3, 2)))
+    assert ctl.stats["qp_failures"] == 1
+
+
+def test_enum_inputs_and_other_solvers(tmp_path: Path) -> None:
+    text = (ROOT / "specs" / "paper_case.swarm").read_text("utf-8")
+    text = text.replace("input battery : bool = true",
+                        "input battery : bool = true\ninput mode : {idle, scan}")
+    module = build_module(tmp_path, text=text, name="enum_ctl")
+    for solver in ("daqp", "qpoases"):
+        ctl = module.Controller(solver=solver)
+        x = ctl.start_positions()
+        ctl.reset(x, {"battery": True, "mode": "scan"})
+        for _ in range(200):
+            x = x + 0.01 * ctl.step(x, {"battery": True, "mode": "idle"})
+        assert ctl.stats["qp_failures"] == 0, solver
+        assert ctl.stats["abstract_steps"] >= 1, solver
+    with pytest.raises(ValueError, match="'mode' must be one of 'idle', 'scan'"):
+        ctl.step(x, {"battery": True, "mode": "dance"})
