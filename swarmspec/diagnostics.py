@@ -144,7 +144,9 @@ def _excerpt(source: SourceFile | None, span: Span, gutter: int) -> list[str]:
     text = source.line(span.line)
     if text is None:
         return []
-    text = text.expandtabs(1)
+    # One column per character, as the parser counts them: a tab becomes one space, and
+    # control characters (NUL, escape sequences...) are shown as U+FFFD, never sent raw.
+    text = "".join(ch if ch.isprintable() else " " if ch == "\t" else "\ufffd" for ch in text)
     start = max(span.column - 1, 0)
     if span.end_line == span.line:
         end = max(span.end_column - 1, start + 1)

@@ -33,6 +33,10 @@ class FrontEndResult:
         return self.mission is not None and not has_errors(self.diagnostics)
 
 
+def _size(n: int) -> str:
+    return f"{n / 2**20:.1f} MB ({n:,} bytes)"
+
+
 def read_source(path: str | Path) -> SourceFile:
     p = Path(path)
     try:
@@ -40,8 +44,8 @@ def read_source(path: str | Path) -> SourceFile:
         if p.is_dir():
             raise SourceError(f"{path}: is a directory, not a .swarm file")
         if size > MAX_FILE_BYTES:
-            raise SourceError(f"{path}: the file is {size / 2**20:.1f} MB; the limit for a mission "
-                              f"is {MAX_FILE_BYTES // (1024 * 1024)} MB")
+            raise SourceError(f"{path}: the file is {_size(size)}; the limit for a mission is "
+                              f"{_size(MAX_FILE_BYTES)}")
         data = p.read_bytes()
     except FileNotFoundError:
         raise SourceError(f"{path}: no such file") from None
@@ -76,8 +80,8 @@ def analyse(source: SourceFile) -> FrontEndResult:
 
 def _analyse(source: SourceFile) -> FrontEndResult:
     if len(source.text) > MAX_FILE_BYTES:
-        diag = error("E009", f"the text is {len(source.text) / 2**20:.1f} MB; the limit for a "
-                             f"mission is {MAX_FILE_BYTES // (1024 * 1024)} MB",
+        diag = error("E009", f"the text is {_size(len(source.text))}; the limit for a "
+                             f"mission is {_size(MAX_FILE_BYTES)}",
                      Span.point(source.name, 1, 1))
         return FrontEndResult(source, None, (diag,))
     if _only_comments(source.text):
@@ -88,9 +92,11 @@ def _analyse(source: SourceFile) -> FrontEndResult:
                                 "'formation' and 'start' (see specs/paper_case.swarm)")
         return FrontEndResult(source, None, (diag,))
     if "\x00" in source.text:
-        line = source.text[:source.text.index("\x00")].count("\n") + 1
+        where = source.text.index("\x00")
+        line = source.text.count("\n", 0, where) + 1
+        column = where - (source.text.rfind("\n", 0, where) + 1) + 1
         diag = error("E006", "the file contains a NUL byte: it does not look like a text file",
-                     Span.point(source.name, line, 1))
+                     Span.point(source.name, line, column))
         return FrontEndResult(source, None, (diag,))
     parsed = parse(source.text, source.name)
     if parsed.tree is None:

@@ -182,9 +182,9 @@ def generated_docs() -> str:
         if code == "E009":
             text = "#" * (MAX_FILE_BYTES + 1)
             result = load_text(text, "<text>")
-            parts += ["Only text handed to `load_text` directly can reach this: a file that "
-                      "large is refused before it is read (`swarmspec lint` exits with code 2: "
-                      "`error: big.swarm: the file is 5.0 MB; the limit for a mission is 4 MB`).",
+            parts += ["Only text handed to `swarmspec.frontend.load_text` can reach this: "
+                      "`swarmspec lint` refuses a file that large before reading it, with exit "
+                      "code 2. Output of `load_text('#' * (MAX_FILE_BYTES + 1), '<text>')`:",
                       "", "```text", render_all(result.diagnostics), "```", ""]
     parts.append(END)
     return "\n".join(parts)

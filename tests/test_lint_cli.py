@@ -124,7 +124,8 @@ def test_too_large_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -
     path = write(tmp_path, "huge.swarm", b"# padding\n" * (1024 * 1024))  # 10 MB
     code, _, err = run(capsys, path)
     assert code == 2
-    assert err == f"error: {path}: the file is 10.0 MB; the limit for a mission is 4 MB\n"
+    assert err == (f"error: {path}: the file is 10.0 MB (10,485,760 bytes); the limit for a "
+                   "mission is 4.0 MB (4,194,304 bytes)\n")
 
 
 def test_empty_file_is_an_error(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
