@@ -1,0 +1,114 @@
+"""Synthesis: verdicts on every spec, culprits, determinism, verified strategies."""
+
+from __future__ import annotations
+
+import dataclasses
+import glob
+import os
+
+import pytest
+
+from missions import random_missions
+from strategy_verifier import verify
+from swarmspec import synth
+from swarmspec.frontend import load, load_text
+
+# Expected verdicts for files in specs/ (default: realizable); specs/unrealizable/* are not.
+EXPECTED: dict[str, bool] = {}
+
+SPECS = sorted(glob.glob("specs/*.swarm"))
+UNREALIZABLE = sorted(glob.glob("specs/unrealizable/*.swarm"))
+
+
+def _mission(path):
+    result = load(path)
+    assert result.ok, [d.message for d in result.diagnostics]
+    return result.mission
+
+
+def expected(path: str) -> bool:
+    if os.path.dirname(path).endswith("unrealizable"):
+        return False
+    return EXPECTED.get(os.path.basename(path), True)
+
+
+@pytest.mark.parametrize("path", SPECS + UNREALIZABLE)
+def test_verdict_and_strategy(path):
+    m = _mission(path)
+    res = synth.synthesize(m)
+    assert res.realizable == expected(path), res.explanation
+    if res.realizable:
+        assert res.strategy is not None
+        assert verify(m, res.strategy) == []
+    else:
+        assert res.explanation is not None and res.explanation.message
+
+
+@pytest.mark.parametrize("name, culprit", [
+    ("walled_goal", "always eventually goal"),
+    ("forbidden_formation", "always eventually (goal & triangle)"),
+    ("battery_drain", "always eventually (goal & battery)"),
+])
+def test_culprit_is_named(name, culprit):
+    res = synth.synthesize(_mission(f"specs/unrealizable/{name}.swarm"))
+    assert not res.realizable
+    assert res.explanation.kind == "liveness"
+    assert [c.text for c in res.explanation.core] == [culprit]
+
+
+def test_safety_violation_is_reported():
+    text = open("specs/unrealizable/battery_drain.swarm").read().replace(
+        "guarantee always eventually (goal & battery)",
+        "guarantee always (!battery -> next home)").replace("start home vertical",
+                                                            "start (3,0) vertical")
+    res = synth.synthesize(load_text(text, "drain_safety.swarm").mission)
+    assert not res.realizable
+    assert res.explanation.kind == "safety"
+    assert [c.text for c in res.explanation.core] == ["always (!battery -> next home)"]
+
+
+def test_missing_start_state_is_explained():
+    # the front end rejects this start already; synthesis must explain it too
+    m = _mission("specs/paper_case.swarm")
+    m = dataclasses.replace(m, start=dataclasses.replace(m.start, cells=((1, 0),)))
+    res = synth.synthesize(m)
+    assert not res.realizable
+    assert res.explanation.kind == "start-missing"
+    assert "only horizon may be used in 'corridor'" in res.explanation.message
+
+
+def test_every_start_cell_must_win():
+    text = open("specs/paper_case.swarm").read()
+    text = text.replace("region corridor = cells (1,0) (2,0) (3,0)",
+                        "region corridor = cells (1,0) (2,0) (3,0)\n"
+                        "region starts = cells (0,0) (4,4)")
+    ok = synth.synthesize(load_text(text.replace("start home vertical", "start starts horizon"),
+                                    "s.swarm").mission)
+    assert ok.realizable
+    assert sorted(c for c, _, _ in ok.strategy.initial) == [(0, 0), (4, 4)]
+
+
+def test_deterministic():
+    m = _mission("specs/paper_case.swarm")
+    a, b = synth.synthesize(m), synth.synthesize(m)
+    assert a.strategy == b.strategy
+    assert synth.synthesize(m, backend="explicit").strategy == a.strategy
+
+
+def test_paper_strategy_shape():
+    m = _mission("specs/paper_case.swarm")
+    s = synth.synthesize(m).strategy
+    assert s.initial == (((0, 0), 1, 0),)
+    assert s.outputs[0] == ((0, 0), "vertical")
+    assert s.size == 33
+
+
+def test_random_missions_verified_and_backends_agree():
+    realizable = 0
+    for seed, m in random_missions(60):
+        res = synth.synthesize(m)  # omega, cross-checked against the explicit game
+        assert res.realizable == synth.synthesize(m, backend="explicit").realizable, seed
+        if res.realizable:
+            realizable += 1
+            assert verify(m, res.strategy) == [], seed
+    assert 10 <= realizable <= 50
