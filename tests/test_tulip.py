@@ -1,0 +1,41 @@
+"""TuLiP and swarmspec agree on realizability: every spec and 60 random missions."""
+
+from __future__ import annotations
+
+import glob
+import warnings
+
+import pytest
+
+from missions import random_missions
+from swarmspec import synth
+from swarmspec.frontend import load
+
+tulip_backend = pytest.importorskip("swarmspec.tulip_backend")
+pytest.importorskip("tulip")
+
+warnings.filterwarnings("ignore")
+
+
+@pytest.mark.parametrize("path", sorted(glob.glob("specs/*.swarm"))
+                         + sorted(glob.glob("specs/unrealizable/*.swarm")))
+def test_specs_agree(path):
+    m = load(path).mission
+    assert m is not None
+    ours = synth.synthesize(m, backend="explicit").realizable
+    assert tulip_backend.synthesize(m, strategy=False).realizable == ours
+
+
+def test_random_missions_agree():
+    verdicts = []
+    for seed, m in random_missions(60, first_seed=1000):
+        ours = synth.synthesize(m).realizable
+        theirs = tulip_backend.synthesize(m, strategy=False).realizable
+        assert ours == theirs, f"seed {seed}: swarmspec {ours}, TuLiP {theirs}"
+        verdicts.append(ours)
+    assert any(verdicts) and not all(verdicts)
+
+
+def test_paper_case_strategy_from_tulip():
+    res = tulip_backend.synthesize(load("specs/paper_case.swarm").mission)
+    assert res.realizable and res.strategy_nodes > 0
