@@ -393,11 +393,14 @@ def plot_waypoint(positions: np.ndarray, obstacle_center: Sequence[float],
     for k in picks:
         draw_swarm(ax, x[k], robot_radius, alpha=0.5 if k not in (0, len(x) - 1) else 1.0)
     start = x[0].mean(axis=0)
-    ax.plot(*start, "ko", ms=5, zorder=7)
-    ax.annotate("O", start, xytext=(-10, -12), textcoords="offset points", fontsize=11)
-    ax.plot(*waypoint, "k^", ms=6, zorder=7)
-    ax.annotate("Waypoint", tuple(waypoint), xytext=(0, waypoint_radius * 0 + 12),
-                textcoords="offset points", ha="center", fontsize=10)
+    ax.plot(*start, "ko", ms=7, zorder=3)  # under the robots' discs
+    ax.annotate("O", start, xytext=(-4, -6), textcoords="offset points", fontsize=11,
+                ha="right", va="top")
+    ax.plot(*waypoint, "k^", ms=6, zorder=3)
+    top = float(x[-1, :, 1].max()) + robot_radius
+    ax.annotate("Waypoint", (waypoint[0], max(top, waypoint[1] + waypoint_radius)),
+                xytext=(0, 6), textcoords="offset points", ha="center", va="bottom",
+                fontsize=10)
     ax.annotate("Obstacle", tuple(obstacle_center), ha="center", va="center", fontsize=10,
                 color="white", fontweight="bold")
     pad = 0.3
@@ -408,7 +411,7 @@ def plot_waypoint(positions: np.ndarray, obstacle_center: Sequence[float],
                     np.maximum(np.asarray(obstacle_center) + obstacle_radius,
                                np.asarray(waypoint) + waypoint_radius)) + pad
     ax.set_xlim(lo[0], hi[0])
-    ax.set_ylim(lo[1], hi[1])
+    ax.set_ylim(lo[1], hi[1] + 0.3)  # room for the "Waypoint" label
     ax.set_aspect("equal")
     ax.grid(True, color="#dddddd", lw=0.5)
     ax.set_xlabel("x [m]")
@@ -433,8 +436,8 @@ FIG3 = {
     "start_offsets": ((-0.35, 0.0), (0.0, 0.0), (0.35, 0.0)),
     "waypoint": (4.2, 4.2),
     "offsets": ((0.0, 0.3), (-0.26, -0.15), (0.26, -0.15)),
-    "obstacle": (2.3, 2.4),
-    "obstacle_radius": 0.7,
+    "obstacle": (2.1, 2.8),
+    "obstacle_radius": 0.6,
     "robot_radius": 0.05,
     "settle_time": 4.0,
 }
@@ -480,9 +483,12 @@ def plot_fig3(path: str | Path) -> Path:
 
 def animate(mission: Mission, run: Run, path: str | Path, *, max_frames: int = 200,
             fps: int = 10, trail: float = 3.0, dpi: int = 80) -> Path:
-    """A GIF of the run (Pillow writer): robots, trails of `trail` seconds, the formation,
-    and the current target and inputs in the title."""
-    from matplotlib.animation import FuncAnimation, PillowWriter
+    """A GIF of the run: robots, trails of `trail` seconds, the formation, the current
+    target cell (dashed) and the inputs in the title; at most `max_frames` frames.
+
+    The static map is rendered once and every frame blits the moving artists onto it
+    (Agg buffer -> Pillow), about ten times faster than a FuncAnimation."""
+    from PIL import Image
 
     n = len(run.times)
     frames = np.unique(np.linspace(0, n - 1, max(1, min(max_frames, n))).round().astype(int))
@@ -491,36 +497,44 @@ def animate(mission: Mission, run: Run, path: str | Path, *, max_frames: int = 2
     plot_map(ax, mission)
     r = run.robots
     radius = max(mission.swarm.radius, 1e-3)
-    trails = [ax.plot([], [], color=robot_color(i), lw=1.2, zorder=4)[0] for i in range(r)]
+    s = mission.grid.cell_size
+    trails = [ax.plot([], [], color=robot_color(i), lw=1.2, zorder=4, animated=True)[0]
+              for i in range(r)]
     discs = [ax.add_patch(Circle((0, 0), radius, facecolor=robot_color(i), edgecolor="black",
-                                 lw=0.5, zorder=5)) for i in range(r)]
-    outline = ax.plot([], [], ls=":", color="black", lw=1.1, zorder=4.5)[0]
-    target = ax.add_patch(Rectangle((0, 0), mission.grid.cell_size, mission.grid.cell_size,
-                                    fill=False, edgecolor="black", lw=1.8, ls="--", zorder=3))
-    title = ax.set_title("", fontsize=9)
+                                 lw=0.5, zorder=5, animated=True)) for i in range(r)]
+    outline = ax.plot([], [], ls=":", color="black", lw=1.1, zorder=4.5, animated=True)[0]
+    target = ax.add_patch(Rectangle((0, 0), s, s, fill=False, edgecolor="black", lw=1.8,
+                                    ls="--", zorder=3, animated=True))
+    title = ax.text(0.5, 1.02, "", transform=ax.transAxes, ha="center", va="bottom",
+                    fontsize=9, animated=True)
     span = max(1, int(round(trail / max(run.dt, 1e-9))))
-
-    def update(k: int) -> list[object]:
+    fig.canvas.draw()
+    background = fig.canvas.copy_from_bbox(fig.bbox)
+    images = []
+    for k in (int(v) for v in frames):
+        fig.canvas.restore_region(background)
         a = max(0, k - span)
         for i in range(r):
             trails[i].set_data(run.positions[a:k + 1, i, 0], run.positions[a:k + 1, i, 1])
-            discs[i].center = tuple(run.positions[k, i])
+            discs[i].center = (float(run.positions[k, i, 0]), float(run.positions[k, i, 1]))
         pts = run.positions[k]
         closed = np.vstack([pts, pts[:1]]) if r >= 3 else pts
         outline.set_data(closed[:, 0], closed[:, 1])
         c, rr = (int(v) for v in run.target_cells[k])
-        s = mission.grid.cell_size
         target.set_xy((c * s, rr * s))
         form = run.formation_names[int(run.target_formations[k])]
         title.set_text(f"t = {run.times[k]:5.1f} s   target ({c}, {rr}) {form}\n"
                        f"{_inputs_text(run, k)}")
-        return [*trails, *discs, outline, target, title]
-
-    anim = FuncAnimation(fig, update, frames=[int(k) for k in frames], blit=False)
+        for artist in (target, *trails, outline, *discs, title):
+            ax.draw_artist(artist)
+        fig.canvas.blit(fig.bbox)
+        rgba = np.asarray(fig.canvas.buffer_rgba())
+        images.append(Image.fromarray(rgba[..., :3].copy()).quantize(colors=64))
+    plt.close(fig)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    anim.save(str(path), writer=PillowWriter(fps=fps), dpi=dpi)
-    plt.close(fig)
+    images[0].save(path, format="GIF", save_all=True, append_images=images[1:],
+                   duration=max(20, int(round(1000 / fps))), loop=0)
     return path
 
 

@@ -1,0 +1,173 @@
+"""Figures are produced, are valid PNG / GIF files and show the map's colours."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import runs
+from PIL import Image
+
+from swarmspec import plots
+from swarmspec.frontend import load_text
+
+
+@pytest.fixture(scope="module")
+def mission():
+    return runs.paper_mission()
+
+
+@pytest.fixture(scope="module")
+def run(mission):
+    return runs.long_run(mission)
+
+
+def rgb(path) -> np.ndarray:
+    with Image.open(path) as im:
+        assert im.format == "PNG"
+        return np.asarray(im.convert("RGB"), dtype=int)
+
+
+def hex_rgb(color: str) -> np.ndarray:
+    return np.array([int(color[i:i + 2], 16) for i in (1, 3, 5)])
+
+
+def count(pixels: np.ndarray, color: str, tol: int = 12) -> int:
+    return int(np.all(np.abs(pixels - hex_rgb(color)) <= tol, axis=-1).sum())
+
+
+def assert_map_colours(pixels: np.ndarray, minimum: int = 200) -> None:
+    for color in (plots.OBSTACLE_COLOR, plots.HOME_COLOR, plots.GOAL_COLOR):
+        assert count(pixels, color) >= minimum, color
+
+
+def test_region_colours():
+    assert plots.region_color("obstacle") == plots.OBSTACLE_COLOR
+    for name in ("home", "start_area", "dock2", "Base"):
+        assert plots.region_color(name) == plots.HOME_COLOR
+    for name in ("goal", "target", "destination"):
+        assert plots.region_color(name) == plots.GOAL_COLOR
+    assert plots.region_color("corridor", 0) in plots.PALETTE
+    assert plots.region_color("a", 0) != plots.region_color("b", 1)
+
+
+def test_plot_map(tmp_path, mission):
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots()
+    colors = plots.plot_map(ax, mission, legend=True)
+    assert colors["home"] == plots.HOME_COLOR and colors["corridor"] in plots.PALETTE
+    assert ax.get_xlabel() == "x [m]" and ax.get_aspect() == 1.0
+    fig.savefig(tmp_path / "map.png")
+    plt.close(fig)
+    assert_map_colours(rgb(tmp_path / "map.png"))
+
+
+def test_plot_run(tmp_path, mission, run):
+    path = plots.plot_run(mission, run, tmp_path / "run.png")
+    pixels = rgb(path)
+    assert pixels.shape[0] > 300 and pixels.shape[1] > 500
+    assert_map_colours(pixels)
+    for i in range(run.robots):  # every trajectory is drawn
+        assert count(pixels, plots.robot_color(i), 20) > 50
+
+
+def test_snapshots_at_formation_changes(run):
+    picks = plots.snapshot_indices(run, limit=8)
+    assert picks[0] == 0 and picks[-1] == len(run.times) - 1 and len(picks) <= 8
+
+
+def test_strip_panels_split_at_input_changes(tmp_path, mission, run):
+    bounds = plots.strip_bounds(run, 5)
+    assert len(bounds) == 5
+    changes = set((np.flatnonzero(np.diff(run.valuation_index)) + 1).tolist())
+    assert changes <= {a for a, _ in bounds}
+    assert bounds[0][0] == 0 and bounds[-1][1] == len(run.times) - 1
+    path = plots.plot_strip(mission, run, tmp_path / "strip.png")
+    pixels = rgb(path)
+    assert pixels.shape[1] > 3 * pixels.shape[0]
+    assert_map_colours(pixels, 1000)
+
+
+def test_strip_without_input_changes(tmp_path, mission):
+    short = runs.good_run(mission)
+    assert len(plots.strip_bounds(short, 3)) == 3
+    assert rgb(plots.plot_strip(mission, short, tmp_path / "s.png", panels=3)).size > 0
+
+
+def test_plot_abstract(tmp_path, mission, run):
+    pixels = rgb(plots.plot_abstract(mission, run, tmp_path / "abstract.png"))
+    assert count(pixels, "#ff0000", 40) > 50          # waypoints
+    assert count(pixels, plots.PATH_COLOR, 30) > 100   # the blue path
+
+
+def test_plot_waypoint(tmp_path):
+    t = np.linspace(0, 3.5, 50)
+    start = np.array([(0.25, 0.6), (0.6, 0.6), (0.95, 0.6)])
+    end = np.array([(4.2, 4.5), (3.94, 4.05), (4.46, 4.05)])
+    s = (t / t[-1])[:, None, None]
+    traj = (1 - s) * start + s * end + 0.6 * np.sin(np.pi * s) * np.array([1.0, -1.0])
+    path = plots.plot_waypoint(traj, (2.1, 2.8), 0.6, (4.2, 4.2), 0.15, tmp_path / "w.png",
+                               times=t, settle_time=4.0)
+    pixels = rgb(path)
+    assert count(pixels, plots.OBSTACLE_COLOR, 40) > 500
+    assert count(pixels, "#a6d8b2", 30) > 50  # the translucent green waypoint region
+
+
+def test_fig3_with_the_qp(tmp_path):
+    pytest.importorskip("casadi")
+    try:
+        times, traj, reached = plots.fig3_trajectory()
+    except ImportError as exc:  # the QP module is being developed elsewhere
+        pytest.skip(f"refine.qp not usable: {exc}")
+    assert reached and times[-1] <= plots.FIG3["settle_time"]
+    centre, radius = np.array(plots.FIG3["obstacle"]), plots.FIG3["obstacle_radius"]
+    assert np.linalg.norm(traj - centre, axis=2).min() >= radius + plots.FIG3["robot_radius"] \
+        - 1e-2
+    assert rgb(plots.plot_fig3(tmp_path / "fig3.png")).size > 0
+
+
+def test_animate(tmp_path, mission, run):
+    path = plots.animate(mission, run, tmp_path / "run.gif", max_frames=6)
+    with Image.open(path) as im:
+        assert im.format == "GIF" and im.n_frames == 6
+        im.seek(3)
+        assert_map_colours(np.asarray(im.convert("RGB"), dtype=int), 100)
+
+
+def test_any_region_names(tmp_path):
+    text = """mission other
+workspace 4 x 3 cell 0.5
+map
+  . . D .
+  # . . .
+  S . . #
+end
+legend
+  S = dock
+  D = target
+end
+region zone_a = cells (1,0) (2,0)
+region zone_b = cells (1,1)
+swarm
+  robots 2
+  radius 0.05
+  separation 0.2
+  max_speed 2.0
+end
+formation pair = (-0.1, 0) (0.1, 0)
+input wind : bool = false
+start dock pair
+guarantee always !obstacle
+guarantee always eventually target
+guarantee always eventually (zone_a | zone_b)
+"""
+    result = load_text(text)
+    assert result.mission is not None, result.diagnostics
+    m = result.mission
+    steps = [((0, 0), "pair", {"wind": False}), ((1, 0), "pair", {"wind": False}),
+             ((1, 1), "pair", {"wind": True}), ((2, 2), "pair", {"wind": True})]
+    r = runs.build_run(m, steps, step_time=1.0)
+    pixels = rgb(plots.plot_run(m, r, tmp_path / "other.png"))
+    assert_map_colours(pixels, 100)
+    assert count(pixels, plots.PALETTE[0]) > 100 and count(pixels, plots.PALETTE[1]) > 50
+    assert rgb(plots.plot_strip(m, r, tmp_path / "other_strip.png", panels=2)).size
+    assert rgb(plots.plot_abstract(m, r, tmp_path / "other_abstract.png")).size
