@@ -161,6 +161,55 @@ def _bitmap_bdd(aut: Any, table: np.ndarray, variables: Sequence[str]) -> Any:
     return nodes[int(ids[0])]
 
 
+# ---------------------------------------------------- small relations, no parser
+# (omega's `add_expr` builds its LALR tables on first use in every process,
+# which costs about half a second: these few relations are built from bits.)
+
+def _bits(aut: Any, var: str) -> list[str]:
+    info = aut.vars[var]
+    return [var] if info["type"] == "bool" else list(info["bitnames"])
+
+
+def eq_const(aut: Any, var: str, value: int) -> Any:
+    """`var = value` for an unsigned integer variable."""
+    bits = _bits(aut, var)
+    if value < 0 or value >> len(bits):
+        return aut.false
+    return aut.bdd.cube({b: bool((value >> w) & 1) for w, b in enumerate(bits)})
+
+
+def in_range(aut: Any, var: str, top: int) -> Any:
+    """`var \\in 0..top`."""
+    u = aut.false
+    for k in range(top + 1):
+        u |= eq_const(aut, var, k)
+    return u
+
+
+def eq_vars(aut: Any, a: str, b: str) -> Any:
+    """`a = b` bit by bit (same width)."""
+    u = aut.true
+    for x, y in zip(_bits(aut, a), _bits(aut, b), strict=True):
+        u &= aut.bdd.var(x).equiv(aut.bdd.var(y))
+    return u
+
+
+def plus_one(aut: Any, a: str, b: str) -> Any:
+    """`b = a + 1` (no wrap-around): the lowest k bits of a are 1 and of b are 0,
+    bit k is 0 in a and 1 in b, higher bits equal."""
+    bdd = aut.bdd
+    xs, ys = _bits(aut, a), _bits(aut, b)
+    u = aut.false
+    for k in range(len(xs)):
+        term = ~bdd.var(xs[k]) & bdd.var(ys[k])
+        for i in range(k):
+            term &= bdd.var(xs[i]) & ~bdd.var(ys[i])
+        for i in range(k + 1, len(xs)):
+            term &= bdd.var(xs[i]).equiv(bdd.var(ys[i]))
+        u |= term
+    return u
+
+
 class Compiler:
     """Formula -> BDD over the game's variables (regions from bitmaps, cached)."""
 
@@ -182,9 +231,6 @@ class Compiler:
             self._regions[key] = bitmap_bdd(self.aut, table, [X + p, Y + p])
         return self._regions[key]
 
-    def expr(self, text: str) -> Any:
-        return self.aut.add_expr(text)
-
     def compile(self, f: fm.Formula, primed: bool = False) -> Any:
         p = "'" if primed else ""
         if isinstance(f, fm.Const):
@@ -193,14 +239,14 @@ class Compiler:
             if f.kind == "region":
                 return self.region(f.name, primed)
             if f.kind == "formation":
-                return self.expr(f"{F}{p} = {self.mission.formation_names.index(f.name)}")
+                return eq_const(self.aut, F + p, self.mission.formation_names.index(f.name))
             if f.kind == "input":
-                return self.expr(f"{input_var(self._inputs[f.name])}{p}")
+                return self.aut.bdd.var(input_var(self._inputs[f.name]) + p)
             raise ValueError(f"unresolved atom '{f.name}'")
         if isinstance(f, fm.Compare):
             k = self._inputs[f.name]
             value = self.mission.inputs[k].domain.index(f.value)
-            u = self.expr(f"{input_var(k)}{p} = {value}")
+            u = eq_const(self.aut, input_var(k) + p, value)
             return u if f.op == "==" else ~u
         if isinstance(f, fm.Not):
             return ~self.compile(f.operand, primed)
@@ -221,17 +267,20 @@ class Compiler:
 def dfts_relation(aut: Any, dfts: Dfts) -> tuple[Any, Any]:
     """(transition relation, set of existing states) of the DFTS as BDDs."""
     rel, valid = aut.false, aut.false
-    same_cell = aut.add_expr(f"({X}' = {X}) /\\ ({Y}' = {Y})")
+    same_cell = eq_vars(aut, X, X + "'") & eq_vars(aut, Y, Y + "'")
     shifts = []
+
+    def term(v: str, d: int) -> Any:
+        if d == 0:
+            return eq_vars(aut, v, v + "'")
+        return plus_one(aut, v, v + "'") if d > 0 else plus_one(aut, v + "'", v)
+
     for _, (dx, dy) in DIRECTIONS:
-        def term(v: str, d: int) -> str:
-            return f"({v}' = {v})" if d == 0 else (
-                f"({v}' = {v} + 1)" if d > 0 else f"({v} = {v}' + 1)")
-        shifts.append(aut.add_expr(f"{term(X, dx)} /\\ {term(Y, dy)}"))
+        shifts.append(term(X, dx) & term(Y, dy))
     n = len(dfts.formations)
     for f in range(n):
-        here = aut.add_expr(f"{F} = {f}")
-        keep = here & aut.add_expr(f"{F}' = {f}")
+        here = eq_const(aut, F, f)
+        keep = here & eq_const(aut, F + "'", f)
         exists = bitmap_bdd(aut, dfts.exists[f], [X, Y])
         valid |= here & exists
         rel |= keep & same_cell & exists
@@ -240,7 +289,7 @@ def dfts_relation(aut: Any, dfts: Dfts) -> tuple[Any, Any]:
                 rel |= keep & shifts[d] & bitmap_bdd(aut, dfts.moves[f, d], [X, Y])
         for g in range(n):
             if dfts.switches[f, g].any():
-                rel |= (here & aut.add_expr(f"{F}' = {g}") & same_cell
+                rel |= (here & eq_const(aut, F + "'", g) & same_cell
                         & bitmap_bdd(aut, dfts.switches[f, g], [X, Y]))
     return rel, valid
 
@@ -255,8 +304,8 @@ def build(mission: Mission, dfts: Dfts, guarantees: Sequence[int] | None = None,
     for k, inp in enumerate(mission.inputs):
         if not inp.is_bool:
             top = len(inp.domain) - 1
-            types_now &= aut.add_expr(f"{input_var(k)} \\in 0..{top}")
-            types_next &= aut.add_expr(f"{input_var(k)}' \\in 0..{top}")
+            types_now &= in_range(aut, input_var(k), top)
+            types_next &= in_range(aut, input_var(k) + "'", top)
     valid &= types_now
     env_safety, sys_safety = aut.true, aut.true
     env_live: list[Any] = []
