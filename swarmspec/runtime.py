@@ -9,12 +9,12 @@ identical to this file.
 """
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 import numpy as np
 
-from swarmspec.refine.qp import FormationQp, QpParams, free_box, reached
+from swarmspec.refine.qp import FormationQp, QpParams, reached
 
 NOT_ADMISSIBLE = -1
 """Successor entry for an input valuation that breaks a safety assumption."""
@@ -22,7 +22,41 @@ NOT_ADMISSIBLE = -1
 VIOLATION_MODES = ("raise", "hold")
 
 Box = tuple[float, float, float, float]
-"""Obstacle-free box (xmin, ymin, xmax, ymax) for robot centres."""
+"""An axis-aligned box (xmin, ymin, xmax, ymax) in metres."""
+
+
+def disc_bounds(points: np.ndarray, radius: float) -> Box:
+    """Bounding box of discs of `radius` centred at `points` (n, 2)."""
+    lo = points.min(axis=0) - radius
+    hi = points.max(axis=0) + radius
+    return (float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1]))
+
+
+def cells_overlapping(box: Box, cell_size: float) -> tuple[range, range]:
+    """Columns and rows of the cells whose interior meets the box's interior."""
+    x0, y0, x1, y1 = box
+    return (range(math.floor(x0 / cell_size), math.ceil(x1 / cell_size)),
+            range(math.floor(y0 / cell_size), math.ceil(y1 / cell_size)))
+
+
+def _blocked(is_free: Callable[[tuple[int, int]], bool], box: Box,
+             cell_size: float) -> list[tuple[int, int]]:
+    columns, rows = cells_overlapping(box, cell_size)
+    return [(c, r) for c in columns for r in rows if not is_free((c, r))]
+
+
+def grow_box(is_free: Callable[[tuple[int, int]], bool], box: Box, cell_size: float,
+             limit: float) -> Box:
+    """Push each side of an obstacle-free box out by up to `limit` metres, in the order
+    left, right, down, up, stopping at obstacle cells and the workspace edge (cells
+    outside the grid count as blocked)."""
+    x0, y0, x1, y1 = box
+    s, free = cell_size, is_free
+    x0 = max([x0 - limit, *[(c + 1) * s for c, _ in _blocked(free, (x0 - limit, y0, x0, y1), s)]])
+    x1 = min([x1 + limit, *[c * s for c, _ in _blocked(free, (x1, y0, x1 + limit, y1), s)]])
+    y0 = max([y0 - limit, *[(r + 1) * s for _, r in _blocked(free, (x0, y0 - limit, x1, y0), s)]])
+    y1 = min([y1 + limit, *[r * s for _, r in _blocked(free, (x0, y1, x1, y1 + limit), s)]])
+    return (x0, y0, x1, y1)
 
 
 class AssumptionViolation(Exception):  # noqa: N818 (the name is fixed by the controller API)
@@ -61,9 +95,29 @@ class Program:
         c, r = cell
         return 0 <= c < self.columns and 0 <= r < self.rows and cell not in self.obstacles
 
+    def offsets(self, formation: str) -> np.ndarray:
+        return np.asarray(self.formation_offsets[self.formation_names.index(formation)],
+                          dtype=float)
+
     def output(self, node: int) -> tuple[tuple[int, int], str]:
         c, r, f = self.outputs[node]
         return ((c, r), self.formation_names[f])
+
+
+def move_box(program: Program, a: tuple[tuple[int, int], str], b: tuple[tuple[int, int], str],
+             radius: float) -> Box:
+    """The box the QP keeps robot centres in while the swarm goes from state a to state b.
+
+    It is the bounding box of every robot's disc in both nominal configurations, grown by up
+    to one cell on each side into free space, then shrunk by `radius`. The transition system
+    has the move a -> b only if that bounding box is obstacle-free (docs/semantics.md), so the
+    nominal robot positions at both ends always lie inside.
+    """
+    points = np.vstack([np.asarray(program.center(cell)) + program.offsets(formation)
+                        for cell, formation in (a, b)])
+    x0, y0, x1, y1 = grow_box(program.is_free, disc_bounds(points, radius), program.cell_size,
+                              program.cell_size)
+    return (x0 + radius, y0 + radius, x1 - radius, y1 - radius)
 
 
 def _check_value(name: str, value: object, domain: tuple[object, ...]) -> object:
@@ -167,7 +221,7 @@ class SwarmController:
         self._clear_stats()
         start = (cell, self.program.formation_names[self.program.start_formation])
         self.state = self.target = start
-        self._box = self._next_box = self._move_box(cell, cell)
+        self._box = self._next_box = self._move_box(start, start)
         self._node = None
         node = self._initial_node(cell, valuation)
         if node is None:
@@ -210,14 +264,10 @@ class SwarmController:
         return next((n for c, r, v, n in self.program.initial
                      if (c, r) == cell and v == valuation), None)
 
-    def _offsets(self, formation: str) -> np.ndarray:
-        index = self.program.formation_names.index(formation)
-        return np.asarray(self.program.formation_offsets[index], dtype=float)
-
     def _reached(self, x: np.ndarray) -> bool:
         assert self.target is not None
         cell, formation = self.target
-        return reached(x, self.program.center(cell), self._offsets(formation),
+        return reached(x, self.program.center(cell), self.program.offsets(formation),
                        self.params.goal_tolerance, self.params.formation_tolerance)
 
     def _advance(self, valuation: int) -> None:
@@ -236,7 +286,7 @@ class SwarmController:
         self.stats["abstract_steps"] += 1
         self._node = node
         self.target = self.program.output(node)
-        self._next_box = self._move_box(self.state[0], self.target[0])
+        self._next_box = self._move_box(self.state, self.target)
 
     def _violation(self, message: str) -> None:
         if self.on_assumption_violation == "raise":
@@ -245,9 +295,9 @@ class SwarmController:
         if len(self.violations) < 100:
             self.violations.append(message)
 
-    def _move_box(self, a: tuple[int, int], b: tuple[int, int]) -> Box:
-        p = self.program
-        return free_box(p.is_free, a, b, p.cell_size, p.columns, p.rows, self.params.radius)
+    def _move_box(self, a: tuple[tuple[int, int], str], b: tuple[tuple[int, int], str]) -> Box:
+        """Obstacle-free box for robot centres during the abstract move a -> b."""
+        return move_box(self.program, a, b, self.params.radius)
 
     @staticmethod
     def _inside(x: np.ndarray, box: Box | None) -> bool:
@@ -259,7 +309,8 @@ class SwarmController:
     def _solve(self, x: np.ndarray) -> np.ndarray:
         assert self.target is not None
         cell, formation = self.target
-        result = self.qp.solve(x, self.program.center(cell), self._offsets(formation), self._box)
+        waypoint = self.program.center(cell)
+        result = self.qp.solve(x, waypoint, self.program.offsets(formation), self._box)
         self.last_qp = result
         self.stats["qp_solves"] += 1
         if not result.ok:

@@ -167,7 +167,7 @@ INITIAL = ((0, 0, 1, 0),)
 
 # --- swarmspec/refine/qp.py (verbatim) ----------------------------------------------------------
 
-QP_SOLVERS = ("daqp", "qpoases", "proxqp", "highs")
+QP_SOLVERS = ("daqp", "qpoases", "proxqp")
 """Conic solvers that FormationQp accepts (all bundled with the casadi wheel)."""
 
 DEFAULT_QP_SOLVER = "daqp"
@@ -406,8 +406,6 @@ def _solver_options(solver: str) -> dict:
         base.update({"daqp": {"primal_tol": 1e-7}})
     elif solver == "proxqp":
         base.update({"proxqp": {"eps_abs": 1e-9}})
-    elif solver == "highs":
-        base.update({"highs": {"output_flag": False}})
     return base
 
 
@@ -590,6 +588,7 @@ class FormationQp:
         lbx = ca.DM([-p.max_speed] * nu + [-inf, 0.0])
         ubx = ca.DM([p.max_speed] * nu + [inf, p.max_barrier_rate])
         data = ca.Function("swarm_qp_data", inputs, [amat, lba_v, uba_v])
+        self.data_function = data
         with _quiet_stdout():
             self._conic = ca.conic("swarm_qp_conic", p.solver,
                                    {"h": hmat.sparsity(), "a": amat.sparsity()},
@@ -599,9 +598,16 @@ class FormationQp:
         sol = self._conic(h=hmat, g=qvec, a=a_mx, lba=lba_mx, uba=uba_mx, lbx=lbx, ubx=ubx)
         z = sol["x"]
         az = ca.mtimes(a_mx, z)
+        # every row is either  A z <= uba  (lba = -inf) or  A z >= 0  (uba = +inf); only the
+        # finite sides enter the check (inf / inf would be nan, and mmax skips nan)
+        upper = [k for k in range(m) if not (isinstance(uba[k], float) and uba[k] == inf)]
+        upper_set = set(upper)
+        lower = [k for k in range(m) if k not in upper_set]  # these have lba = 0
         viol = ca.mmax(ca.vertcat(
-            (lba_mx - az) / (1.0 + ca.fabs(lba_mx)), (az - uba_mx) / (1.0 + ca.fabs(uba_mx)),
-            (lbx - z) / (1.0 + ca.fabs(lbx)), (z - ubx) / (1.0 + ca.fabs(ubx))))
+            (az[upper] - uba_mx[upper]) / (1.0 + ca.fabs(uba_mx[upper])),
+            -az[lower],
+            (ca.fabs(z[:nu]) - p.max_speed) / (1.0 + p.max_speed),
+            -z[i_d2], (z[i_d2] - p.max_barrier_rate) / (1.0 + p.max_barrier_rate)))
         self.constraint_count = m
         return ca.Function("swarm_qp", mx_in, [z[:nu], z[i_d1], z[i_d2], viol], names,
                            ["u", "delta1", "delta2", "violation"])
@@ -658,40 +664,43 @@ class FormationQp:
             else:
                 self._box[:4] = np.asarray(free_box, dtype=float).reshape(4)
                 self._box[4] = 1.0
-            self._fill_slots(self._hp, halfplanes, 3, INACTIVE_HALFPLANE)
-            self._fill_slots(self._el, ellipses, 6, INACTIVE_ELLIPSE)
-            if not (np.all(np.isfinite(self._x)) and np.all(np.isfinite(self._w))
-                    and np.all(np.isfinite(self._f))):
+            if self._hp.size or halfplanes:
+                self._fill_slots(self._hp, halfplanes, 3, INACTIVE_HALFPLANE)
+            if self._el.size or ellipses:
+                self._fill_slots(self._el, ellipses, 6, INACTIVE_ELLIPSE)
+            if not math.isfinite(float(self._x.sum()) + float(self._w.sum())
+                                 + float(self._f.sum()) + float(self._box.sum())
+                                 + float(self._hp.sum()) + float(self._el.sum())):
                 return self._fail("non-finite input", math.nan)
             if self._local:
                 needed = self._select_pairs(self._x.reshape(-1, 2))
                 if needed > self._slots:
                     return self._fail(f"local pairs exhausted: {needed} pairs within "
                                       f"local_radius, {self._slots} slots", math.nan)
+            for arr in self._res_arrays:  # an aborted evaluation leaves nan, never stale data
+                arr.fill(math.nan)
             self._eval()
+            code = self._buf.ret()
+            stats = self._buf.stats()
         except Exception as exc:  # noqa: BLE001 - the controller must never crash here
             return self._fail(f"error: {type(exc).__name__}: {exc}", math.nan)
-        u_flat, d1, d2, viol = self._res_arrays
-        violation = float(viol[0])
-        try:
-            stats = self._buf.stats()
-            success = bool(stats.get("success", True))
-            status = str(stats.get("return_status", ""))
-        except Exception:  # noqa: BLE001
-            success, status = True, ""
-        if not success:
-            return self._fail(f"solver: {status or 'failed'}", violation)
-        if not (np.all(np.isfinite(u_flat)) and math.isfinite(d1[0]) and math.isfinite(d2[0])
-                and math.isfinite(violation)):
+        u_flat, d1_arr, d2_arr, viol = self._res_arrays
+        d1, d2, violation = float(d1_arr[0]), float(d2_arr[0]), float(viol[0])
+        if code != 0 or not stats.get("success", False):
+            status = stats.get("return_status", "failed")
+            return self._fail(f"solver: {status}", violation)
+        if not math.isfinite(float(u_flat.sum()) + d1 + d2 + violation):
             return self._fail("solver: non-finite solution", violation)
         if violation > self.params.tolerance:
             return self._fail(f"solver: constraint violation {violation:.2e}", violation)
         u = u_flat.reshape(-1, 2).copy()
-        norm = np.hypot(u[:, 0], u[:, 1])
-        over = norm > self.params.max_speed
-        if np.any(over):
-            u[over] *= (self.params.max_speed / norm[over])[:, None]
-        return QpResult(u, float(d1[0]), float(d2[0]), True, "ok", violation)
+        vmax = self.params.max_speed
+        norm2 = u[:, 0] ** 2 + u[:, 1] ** 2
+        if float(norm2.max()) > vmax * vmax:  # tiny polygon/rounding excess: scale the row
+            over = norm2 > vmax * vmax
+            u[over] *= (vmax / np.sqrt(norm2[over]))[:, None]
+            np.clip(u, -vmax, vmax, out=u)
+        return QpResult(u, d1, d2, True, "ok", violation)
 
     @staticmethod
     def _fill_slots(target: np.ndarray, rows: Sequence[Sequence[float]] | None, width: int,
@@ -720,7 +729,41 @@ NOT_ADMISSIBLE = -1
 VIOLATION_MODES = ("raise", "hold")
 
 Box = tuple[float, float, float, float]
-"""Obstacle-free box (xmin, ymin, xmax, ymax) for robot centres."""
+"""An axis-aligned box (xmin, ymin, xmax, ymax) in metres."""
+
+
+def disc_bounds(points: np.ndarray, radius: float) -> Box:
+    """Bounding box of discs of `radius` centred at `points` (n, 2)."""
+    lo = points.min(axis=0) - radius
+    hi = points.max(axis=0) + radius
+    return (float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1]))
+
+
+def cells_overlapping(box: Box, cell_size: float) -> tuple[range, range]:
+    """Columns and rows of the cells whose interior meets the box's interior."""
+    x0, y0, x1, y1 = box
+    return (range(math.floor(x0 / cell_size), math.ceil(x1 / cell_size)),
+            range(math.floor(y0 / cell_size), math.ceil(y1 / cell_size)))
+
+
+def _blocked(is_free: Callable[[tuple[int, int]], bool], box: Box,
+             cell_size: float) -> list[tuple[int, int]]:
+    columns, rows = cells_overlapping(box, cell_size)
+    return [(c, r) for c in columns for r in rows if not is_free((c, r))]
+
+
+def grow_box(is_free: Callable[[tuple[int, int]], bool], box: Box, cell_size: float,
+             limit: float) -> Box:
+    """Push each side of an obstacle-free box out by up to `limit` metres, in the order
+    left, right, down, up, stopping at obstacle cells and the workspace edge (cells
+    outside the grid count as blocked)."""
+    x0, y0, x1, y1 = box
+    s, free = cell_size, is_free
+    x0 = max([x0 - limit, *[(c + 1) * s for c, _ in _blocked(free, (x0 - limit, y0, x0, y1), s)]])
+    x1 = min([x1 + limit, *[c * s for c, _ in _blocked(free, (x1, y0, x1 + limit, y1), s)]])
+    y0 = max([y0 - limit, *[(r + 1) * s for _, r in _blocked(free, (x0, y0 - limit, x1, y0), s)]])
+    y1 = min([y1 + limit, *[r * s for _, r in _blocked(free, (x0, y1, x1, y1 + limit), s)]])
+    return (x0, y0, x1, y1)
 
 
 class AssumptionViolation(Exception):  # noqa: N818 (the name is fixed by the controller API)
@@ -759,9 +802,29 @@ class Program:
         c, r = cell
         return 0 <= c < self.columns and 0 <= r < self.rows and cell not in self.obstacles
 
+    def offsets(self, formation: str) -> np.ndarray:
+        return np.asarray(self.formation_offsets[self.formation_names.index(formation)],
+                          dtype=float)
+
     def output(self, node: int) -> tuple[tuple[int, int], str]:
         c, r, f = self.outputs[node]
         return ((c, r), self.formation_names[f])
+
+
+def move_box(program: Program, a: tuple[tuple[int, int], str], b: tuple[tuple[int, int], str],
+             radius: float) -> Box:
+    """The box the QP keeps robot centres in while the swarm goes from state a to state b.
+
+    It is the bounding box of every robot's disc in both nominal configurations, grown by up
+    to one cell on each side into free space, then shrunk by `radius`. The transition system
+    has the move a -> b only if that bounding box is obstacle-free (docs/semantics.md), so the
+    nominal robot positions at both ends always lie inside.
+    """
+    points = np.vstack([np.asarray(program.center(cell)) + program.offsets(formation)
+                        for cell, formation in (a, b)])
+    x0, y0, x1, y1 = grow_box(program.is_free, disc_bounds(points, radius), program.cell_size,
+                              program.cell_size)
+    return (x0 + radius, y0 + radius, x1 - radius, y1 - radius)
 
 
 def _check_value(name: str, value: object, domain: tuple[object, ...]) -> object:
@@ -865,7 +928,7 @@ class SwarmController:
         self._clear_stats()
         start = (cell, self.program.formation_names[self.program.start_formation])
         self.state = self.target = start
-        self._box = self._next_box = self._move_box(cell, cell)
+        self._box = self._next_box = self._move_box(start, start)
         self._node = None
         node = self._initial_node(cell, valuation)
         if node is None:
@@ -908,14 +971,10 @@ class SwarmController:
         return next((n for c, r, v, n in self.program.initial
                      if (c, r) == cell and v == valuation), None)
 
-    def _offsets(self, formation: str) -> np.ndarray:
-        index = self.program.formation_names.index(formation)
-        return np.asarray(self.program.formation_offsets[index], dtype=float)
-
     def _reached(self, x: np.ndarray) -> bool:
         assert self.target is not None
         cell, formation = self.target
-        return reached(x, self.program.center(cell), self._offsets(formation),
+        return reached(x, self.program.center(cell), self.program.offsets(formation),
                        self.params.goal_tolerance, self.params.formation_tolerance)
 
     def _advance(self, valuation: int) -> None:
@@ -934,7 +993,7 @@ class SwarmController:
         self.stats["abstract_steps"] += 1
         self._node = node
         self.target = self.program.output(node)
-        self._next_box = self._move_box(self.state[0], self.target[0])
+        self._next_box = self._move_box(self.state, self.target)
 
     def _violation(self, message: str) -> None:
         if self.on_assumption_violation == "raise":
@@ -943,9 +1002,9 @@ class SwarmController:
         if len(self.violations) < 100:
             self.violations.append(message)
 
-    def _move_box(self, a: tuple[int, int], b: tuple[int, int]) -> Box:
-        p = self.program
-        return free_box(p.is_free, a, b, p.cell_size, p.columns, p.rows, self.params.radius)
+    def _move_box(self, a: tuple[tuple[int, int], str], b: tuple[tuple[int, int], str]) -> Box:
+        """Obstacle-free box for robot centres during the abstract move a -> b."""
+        return move_box(self.program, a, b, self.params.radius)
 
     @staticmethod
     def _inside(x: np.ndarray, box: Box | None) -> bool:
@@ -957,7 +1016,8 @@ class SwarmController:
     def _solve(self, x: np.ndarray) -> np.ndarray:
         assert self.target is not None
         cell, formation = self.target
-        result = self.qp.solve(x, self.program.center(cell), self._offsets(formation), self._box)
+        waypoint = self.program.center(cell)
+        result = self.qp.solve(x, waypoint, self.program.offsets(formation), self._box)
         self.last_qp = result
         self.stats["qp_solves"] += 1
         if not result.ok:
