@@ -23,9 +23,11 @@ formation atom iff it is the letter's formation, a bool input by its value,
 
 Liveness with zero visits: `require_liveness=True` fails it, `False` only
 reports it, and the default `None` fails it when the run has at least
-`liveness_horizon(mission)` abstract steps (the number of abstract states,
-free cells x formations: a run that long without a visit cannot be excused as
-"too short"); shorter runs get a warning. Liveness is never required when an
+`liveness_horizon(mission)` moves (letters whose abstract state differs from
+the previous one, so that a controller re-choosing the state it is in does not
+count; the horizon is the number of abstract states, free cells x formations:
+a run that long without a visit cannot be excused as "too short"); shorter
+runs get a warning. Liveness is never required when an
 assumption was broken or a liveness assumption was never visited.
 
 The physical run (never excused: the QP's runtime guarantees do not depend on
@@ -134,6 +136,12 @@ def exit_code(report: MonitorReport) -> int:
 
 def liveness_horizon(mission: Mission) -> int:
     return len(mission.grid.free_cells()) * len(mission.formations)
+
+
+def moves(word: Sequence[Letter]) -> int:
+    """Letters whose (cell, formation) differs from the previous letter's."""
+    return sum(1 for a, b in zip(word, word[1:], strict=False)
+               if (a.cell, a.formation) != (b.cell, b.formation))
 
 
 # -- formulas over letters ------------------------------------------------------------
@@ -446,13 +454,15 @@ class _Checker:
                                                   gap_steps, gap_time))
         dead_assumption = [s for s in self.liveness if s.assumption and s.visits == 0]
         steps = len(word) - 1
+        moved = moves(word)
         horizon = liveness_horizon(self.mission)
         for s in self.liveness:
             if s.assumption or s.visits:
                 continue
-            message = f"'guarantee {s.text}' was never visited in {steps} steps"
+            message = (f"'guarantee {s.text}' was never visited in {steps} steps "
+                       f"({moved} moves)")
             required = (self.require_liveness if self.require_liveness is not None
-                        else steps >= horizon)
+                        else moved >= horizon)
             if self.broken_at is not None:
                 self.add("liveness", EXCUSED, message + " (the inputs broke an assumption)")
             elif dead_assumption:
@@ -462,7 +472,7 @@ class _Checker:
                 self.add("liveness", FAILURE, message)
             else:
                 self.add("liveness", WARNING, message + f" (run too short to judge: fewer than "
-                                                        f"{horizon} steps)")
+                                                        f"{horizon} moves)")
         parts = [f"{s.text}: {s.visits} visit(s), longest gap {s.longest_gap_steps} steps / "
                  f"{s.longest_gap_seconds:.1f} s" for s in self.liveness if not s.assumption]
         self.row("liveness", "; ".join(parts) if parts else "no liveness guarantees")

@@ -183,13 +183,18 @@ def draw_swarm(ax: Axes, points: np.ndarray, radius: float, *, alpha: float = 1.
 
 
 def snapshot_indices(run: Run, limit: int = 8) -> list[int]:
-    """Samples worth a formation snapshot: the start, every reached formation change, the end."""
+    """Samples worth a formation snapshot: the start, every reached formation change or
+    region entry, the end (thinned out evenly to at most `limit`)."""
     times = run.times
     picks = [0]
     word = run.word
     for k in range(1, len(word)):
-        if word[k].formation != word[k - 1].formation and word[k].time_reached is not None:
-            picks.append(int(np.searchsorted(times, word[k].time_reached)))
+        a, b = word[k - 1], word[k]
+        if b.time_reached is None:
+            continue
+        entered = set(b.props) - set(a.props) - set(b.inputs) - {b.formation}
+        if b.formation != a.formation or (entered and b.cell != a.cell):
+            picks.append(int(np.searchsorted(times, b.time_reached)))
     picks.append(len(times) - 1)
     picks = sorted({min(max(p, 0), len(times) - 1) for p in picks})
     if len(picks) > limit:
@@ -226,6 +231,12 @@ def _inputs_text(run: Run, sample: int) -> str:
     return ", ".join(f'"{n}": {v}' for n, v in zip(run.input_names, values, strict=True))
 
 
+def _moves(run: Run) -> int:
+    word = run.word
+    return sum(1 for a, b in zip(word, word[1:], strict=False)
+               if (a.cell, a.formation) != (b.cell, b.formation))
+
+
 def _figure(width: float, height: float) -> Figure:
     return plt.figure(figsize=(width, height), dpi=110)
 
@@ -249,8 +260,7 @@ def plot_run(mission: Mission, run: Run, path: str | Path, *, snapshots: int = 8
     handles = [*_robot_handles(run.robots), _formation_handle(), *region_handles(mission)]
     ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8,
               frameon=False)
-    steps = max(0, len(run.word) - 1)
-    ax.set_title(f"{mission.name}: {run.robots} robots, {steps} abstract steps, "
+    ax.set_title(f"{mission.name}: {run.robots} robots, {_moves(run)} moves, "
                  f"{run.duration:.1f} s", fontsize=10)
     return _save(fig, path)
 
@@ -311,7 +321,8 @@ def plot_strip(mission: Mission, run: Run, path: str | Path, panels: int = 5) ->
             ax.set_ylabel("")
         ax.tick_params(labelsize=7)
     handles = [*_robot_handles(run.robots), _formation_handle(), *region_handles(mission)]
-    fig.legend(handles=handles, loc="lower center", ncol=min(len(handles), 8), fontsize=8,
+    fig.legend(handles=handles, loc="lower center", ncol=min(len(handles), 8, 2 * count + 1),
+               fontsize=8,
                frameon=False, bbox_to_anchor=(0.5, -0.02))
     fig.suptitle(f"{mission.name}: the run in {count} panels", fontsize=10)
     fig.tight_layout(rect=(0, 0.07, 1, 1.02))
@@ -369,8 +380,9 @@ def plot_abstract(mission: Mission, run: Run, path: str | Path) -> Path:
                *[h for h in region_handles(mission) if h.get_label() in
                  {r.name for r in mission.regions if _rank(r) >= 2}]]
     ax.legend(handles=handles, loc="upper left", fontsize=8, frameon=False)
-    ax.set_title(f"{mission.name}: {len(run.word)} abstract states on "
-                 f"{len(names)} formation planes", fontsize=10)
+    distinct = len({(x.cell, x.formation) for x in run.word})
+    ax.set_title(f"{mission.name}: {_moves(run)} moves through {distinct} abstract states",
+                 fontsize=10)
     return _save(fig, path)
 
 
