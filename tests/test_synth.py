@@ -7,9 +7,9 @@ import glob
 import os
 
 import pytest
-
 from missions import random_missions
 from strategy_verifier import verify
+
 from swarmspec import synth
 from swarmspec.frontend import load, load_text
 
@@ -112,3 +112,60 @@ def test_random_missions_verified_and_backends_agree():
             realizable += 1
             assert verify(m, res.strategy) == [], seed
     assert 10 <= realizable <= 50
+
+
+GATE = """mission gate
+workspace 5 x 3 cell 1.0
+map
+  . . # . .
+  H . . . G
+  . . # . .
+end
+legend
+  H = home
+  G = goal
+end
+region gate = cells (2,1)
+swarm
+  robots 3
+  radius 0.05
+  separation 0.3
+  max_speed 5.0
+end
+formation column = (0, -0.35) (0, 0) (0, 0.35)
+formation line = (-0.35, 0) (0, 0) (0.35, 0)
+input open : bool
+start home line
+assume always eventually open
+guarantee always (next gate -> next open)
+guarantee always eventually goal
+guarantee always eventually home
+"""
+
+
+def gate_mission(with_fairness: bool = True):
+    text = GATE if with_fairness else GATE.replace("assume always eventually open\n", "")
+    result = load_text(text, "gate.swarm")
+    assert result.ok, result.diagnostics
+    return result.mission
+
+
+def test_environment_liveness_makes_waiting_winning():
+    m = gate_mission()
+    res = synth.synthesize(m)
+    assert res.realizable
+    assert verify(m, res.strategy) == []
+    # somewhere the strategy waits next to the gate while it is closed
+    waits = [n for n in range(res.strategy.size)
+             if res.strategy.outputs[n][0] in ((1, 1), (3, 1))
+             and res.strategy.successors[n][0] != -1
+             and res.strategy.outputs[res.strategy.successors[n][0]] == res.strategy.outputs[n]]
+    assert waits
+
+
+def test_without_environment_liveness_the_gate_may_stay_shut():
+    res = synth.synthesize(gate_mission(with_fairness=False))
+    assert not res.realizable
+    assert res.explanation.kind == "liveness"
+    assert [c.text for c in res.explanation.core] == ["always (next gate -> next open)",
+                                                      "always eventually goal"]

@@ -6,8 +6,8 @@ import glob
 import warnings
 
 import pytest
-
 from missions import random_missions
+
 from swarmspec import synth
 from swarmspec.frontend import load
 
@@ -34,6 +34,14 @@ def test_random_missions_agree():
         assert ours == theirs, f"seed {seed}: swarmspec {ours}, TuLiP {theirs}"
         verdicts.append(ours)
     assert any(verdicts) and not all(verdicts)
+
+
+@pytest.mark.parametrize("fair", [True, False])
+def test_gate_agrees(fair):
+    from test_synth import gate_mission
+    m = gate_mission(fair)
+    assert tulip_backend.synthesize(m, strategy=False).realizable == fair
+    assert synth.synthesize(m).realizable == fair
 
 
 def test_paper_case_strategy_from_tulip():
