@@ -18,8 +18,8 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 from dataclasses import dataclass, field
+from typing import Any
 
-import networkx as nx
 import numpy as np
 
 from swarmspec import geometry as geo
@@ -109,8 +109,10 @@ class Dfts:
         """Formations that fit in no cell at all (declared but never usable)."""
         return tuple(name for f, name in enumerate(self.formations) if not self.exists[f].any())
 
-    def to_networkx(self) -> nx.DiGraph:
-        """The inspectable model: nodes (cell, formation), edges with an `action`."""
+    def to_networkx(self) -> Any:
+        """The inspectable model (a networkx DiGraph): nodes (cell, formation) with
+        `center`, `labels` and `offsets`; edges with an `action`."""
+        import networkx as nx  # imported lazily: it costs 0.2 s at start-up
         graph = nx.DiGraph(mission=self.mission.name)
         grid = self.mission.grid
         for state in self.states():
