@@ -119,7 +119,7 @@ def plot_map(ax: Axes, mission: Mission, *, labels: bool = True, legend: bool = 
             if cell is not None:
                 used.add(cell)
                 texts.append((cell, region.name, _rank(region) == 2))
-    fontsize = max(5.0, min(9.0, 60.0 / max(grid.columns, grid.rows)))
+    fontsize = max(5.0, min(8.0, 60.0 / max(grid.columns, grid.rows)))
     for (c, r), name, strong in texts:  # in the cell's upper left corner, clear of robots
         color = "white" if strong and region_color(name) == GOAL_COLOR else "#222222"
         ax.text((c + 0.06) * s, (r + 0.94) * s, _short(name), ha="left", va="top",

@@ -7,8 +7,8 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-import runs
 
+import runs
 from swarmspec import monitor
 from swarmspec.monitor import EXCUSED, FAILURE, WARNING, check
 from swarmspec.record import save
@@ -222,3 +222,27 @@ def test_main_monitor(tmp_path, mission, good, capsys):
     assert monitor.main_monitor(tmp_path / "bad", runs.PAPER, fmt="json") == 1
     assert json.loads(capsys.readouterr().out)["ok"] is False
     assert monitor.main_monitor(tmp_path / "missing") == 2
+
+
+def test_enum_inputs_and_compare():
+    from swarmspec.frontend import load
+    mission = load(runs.ROOT / "specs" / "warehouse.swarm").mission
+    assert mission is not None
+    calm, fire = {"alarm": "none"}, {"alarm": "fire"}
+    ok_steps = [((0, 4), "vertical", calm), ((0, 4), "vertical", fire),
+                ((0, 5), "vertical", fire)]
+    report = check(mission, runs.build_run(mission, ok_steps))
+    assert "safety" not in failing_kinds(report), monitor.render_table(report)
+    # during a fire the swarm enters the aisles: 'evacuate & !aisles -> next !aisles'
+    bad_steps = [((0, 4), "vertical", calm), ((0, 4), "vertical", fire),
+                 ((1, 4), "vertical", fire)]
+    bad = check(mission, runs.build_run(mission, bad_steps)).of("safety")
+    assert [f.step for f in bad] == [1] and "aisles" in bad[0].message
+
+
+def test_unvisited_liveness_assumption_releases_liveness_guarantees():
+    mission = runs.paper_mission_with("assume always eventually !battery")
+    short = runs.build_run(mission, runs.GOOD_STEPS[:9])   # battery never low, goal never reached
+    report = check(mission, short, require_liveness=True)
+    assert report.ok and report.row("liveness").result == "warn"
+    assert "no obligation" in report.of("liveness")[0].message
