@@ -29,11 +29,12 @@ import os
 import sys
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import casadi as ca
 import numpy as np
 
-QP_SOLVERS = ("daqp", "qpoases", "proxqp", "highs")
+QP_SOLVERS = ("daqp", "qpoases", "proxqp")
 """Conic solvers that FormationQp accepts (all bundled with the casadi wheel)."""
 
 DEFAULT_QP_SOLVER = "daqp"
@@ -141,8 +142,7 @@ class QpParams:
         return self.separation + 2.0 * self.max_speed * 0.02
 
 
-@dataclass(frozen=True)
-class QpResult:
+class QpResult(NamedTuple):
     """Outcome of one QP solve.
 
     u: (r, 2) commands, |u_i| <= max_speed always (zeros when ok is False).
@@ -272,8 +272,6 @@ def _solver_options(solver: str) -> dict:
         base.update({"daqp": {"primal_tol": 1e-7}})
     elif solver == "proxqp":
         base.update({"proxqp": {"eps_abs": 1e-9}})
-    elif solver == "highs":
-        base.update({"highs": {"output_flag": False}})
     return base
 
 
@@ -299,14 +297,20 @@ class FormationQp:
             self._slots = len(all_pairs)
         self._iu, self._ju = np.triu_indices(r, 1)
         self.function = self._build()
-        self._arg_arrays = [np.zeros(self.function.size1_in(k))
-                            for k in range(self.function.n_in())]
-        self._res_arrays = [np.zeros(self.function.size1_out(k))
-                            for k in range(self.function.n_out())]
-        self._x, self._w, self._f, self._box, self._hp, self._el = self._arg_arrays[:6]
+        # one flat input and one flat output vector: a solve is one zero-copy buffer call
+        sizes = self._sizes
+        self._in = np.zeros(sum(sizes))
+        self._out = np.zeros(2 * r + 4)
+        views, start = [], 0
+        for size in sizes:
+            views.append(self._in[start:start + size])
+            start += size
+        self._x, self._w, self._f, self._box, self._hp, self._el = views[:6]
+        self._sel = views[6] if self._local else None
+        self._u = self._out[:2 * r]
         self._box[:] = NO_BOX
-        for k in range(params.halfplanes):
-            self._hp[3 * k:3 * k + 3] = INACTIVE_HALFPLANE
+        self._fill_slots(self._hp, None, 3, INACTIVE_HALFPLANE)
+        self._fill_slots(self._el, None, 6, INACTIVE_ELLIPSE)
         self._new_buffer()
         self.calls = 0
         self.failures = 0
@@ -456,37 +460,55 @@ class FormationQp:
         lbx = ca.DM([-p.max_speed] * nu + [-inf, 0.0])
         ubx = ca.DM([p.max_speed] * nu + [inf, p.max_barrier_rate])
         data = ca.Function("swarm_qp_data", inputs, [amat, lba_v, uba_v])
+        self.data_function = data
         with _quiet_stdout():
             self._conic = ca.conic("swarm_qp_conic", p.solver,
                                    {"h": hmat.sparsity(), "a": amat.sparsity()},
                                    _solver_options(p.solver))
-        mx_in = [ca.MX.sym(n, s.sparsity()) for n, s in zip(names, inputs, strict=True)]
-        a_mx, lba_mx, uba_mx = data(*mx_in)
-        sol = self._conic(h=hmat, g=qvec, a=a_mx, lba=lba_mx, uba=uba_mx, lbx=lbx, ubx=ubx)
-        z = sol["x"]
-        az = ca.mtimes(a_mx, z)
-        viol = ca.mmax(ca.vertcat(
-            (lba_mx - az) / (1.0 + ca.fabs(lba_mx)), (az - uba_mx) / (1.0 + ca.fabs(uba_mx)),
-            (lbx - z) / (1.0 + ca.fabs(lbx)), (z - ubx) / (1.0 + ca.fabs(ubx))))
+        # every row is either  A z <= uba  (lba = -inf) or  A z >= 0  (uba = +inf); only the
+        # finite sides enter the check (inf / inf would be nan, and mmax skips nan)
+        upper = [k for k in range(m) if not (isinstance(uba[k], float) and uba[k] == inf)]
+        upper_set = set(upper)
+        lower = [k for k in range(m) if k not in upper_set]  # these have lba = 0
+
+        def graph(args: list[ca.MX]) -> tuple[ca.MX, ca.MX, ca.MX, ca.MX, ca.MX]:
+            a_mx, lba_mx, uba_mx = data(*args)
+            sol = self._conic(h=hmat, g=qvec, a=a_mx, lba=lba_mx, uba=uba_mx, lbx=lbx, ubx=ubx)
+            z = sol["x"]
+            az = ca.mtimes(a_mx, z)
+            viol = ca.mmax(ca.vertcat(
+                (az[upper] - uba_mx[upper]) / (1.0 + ca.fabs(uba_mx[upper])),
+                -az[lower],
+                (ca.fabs(z[:nu]) - p.max_speed) / (1.0 + p.max_speed),
+                -z[i_d2], (z[i_d2] - p.max_barrier_rate) / (1.0 + p.max_barrier_rate)))
+            umax2 = ca.mmax(ca.sum1(ca.reshape(z[:nu], 2, r) ** 2))
+            return z[:nu], z[i_d1], z[i_d2], viol, umax2
+
         self.constraint_count = m
-        return ca.Function("swarm_qp", mx_in, [z[:nu], z[i_d1], z[i_d2], viol], names,
-                           ["u", "delta1", "delta2", "violation"])
+        mx_in = [ca.MX.sym(n, s.sparsity()) for n, s in zip(names, inputs, strict=True)]
+        named = ca.Function("swarm_qp", mx_in, list(graph(mx_in)[:4]), names,
+                            ["u", "delta1", "delta2", "violation"])
+        # the same QP with one flat input and one flat output, for the zero-copy buffer call
+        sizes = [s.numel() for s in inputs]
+        flat_in = ca.MX.sym("p", sum(sizes))
+        parts = ca.vertsplit(flat_in, [int(v) for v in np.cumsum([0, *sizes])])
+        self.flat_function = ca.Function("swarm_qp_flat", [flat_in],
+                                         [ca.vertcat(*graph(parts))])
+        self._sizes = sizes
+        return named
 
     def _new_buffer(self) -> None:
         """(Re)allocate solver memory; one warm-up call absorbs qpOASES' banner."""
-        buf, ev = self.function.buffer()
-        for k, arr in enumerate(self._arg_arrays):
-            buf.set_arg(k, memoryview(arr))
-        for k, arr in enumerate(self._res_arrays):
-            buf.set_res(k, memoryview(arr))
+        buf, ev = self.flat_function.buffer()
+        buf.set_arg(0, memoryview(self._in))
+        buf.set_res(0, memoryview(self._out))
         self._buf, self._eval = buf, ev
         if self.params.solver == "qpoases":
-            saved = [arr.copy() for arr in self._arg_arrays]
+            saved = self._in.copy()
             self._x[:] = np.arange(self._x.size) * 10.0  # a harmless, feasible problem
             with _quiet_stdout():
                 ev()
-            for arr, old in zip(self._arg_arrays, saved, strict=True):
-                arr[:] = old
+            self._in[:] = saved
 
     # -- solving ------------------------------------------------------------------------
     def _select_pairs(self, x: np.ndarray) -> int:
@@ -499,7 +521,8 @@ class FormationQp:
         idx = np.flatnonzero(d2 <= self.params.collision_radius ** 2)
         if idx.size > self._slots:
             return int(idx.size)
-        sel = self._arg_arrays[6]
+        sel = self._sel
+        assert sel is not None
         sel[:] = 0.0
         base = np.arange(idx.size) * r
         sel[base + self._iu[idx]] = 1.0
@@ -524,40 +547,39 @@ class FormationQp:
             else:
                 self._box[:4] = np.asarray(free_box, dtype=float).reshape(4)
                 self._box[4] = 1.0
-            self._fill_slots(self._hp, halfplanes, 3, INACTIVE_HALFPLANE)
-            self._fill_slots(self._el, ellipses, 6, INACTIVE_ELLIPSE)
-            if not (np.all(np.isfinite(self._x)) and np.all(np.isfinite(self._w))
-                    and np.all(np.isfinite(self._f))):
+            if self._hp.size or halfplanes:
+                self._fill_slots(self._hp, halfplanes, 3, INACTIVE_HALFPLANE)
+            if self._el.size or ellipses:
+                self._fill_slots(self._el, ellipses, 6, INACTIVE_ELLIPSE)
+            if not math.isfinite(float(self._in.sum())):
                 return self._fail("non-finite input", math.nan)
             if self._local:
                 needed = self._select_pairs(self._x.reshape(-1, 2))
                 if needed > self._slots:
                     return self._fail(f"local pairs exhausted: {needed} pairs within "
                                       f"local_radius, {self._slots} slots", math.nan)
+            out = self._out
+            out.fill(math.nan)  # an aborted evaluation leaves nan, never stale data
             self._eval()
+            code = self._buf.ret()
+            stats = self._buf.stats()
         except Exception as exc:  # noqa: BLE001 - the controller must never crash here
             return self._fail(f"error: {type(exc).__name__}: {exc}", math.nan)
-        u_flat, d1, d2, viol = self._res_arrays
-        violation = float(viol[0])
-        try:
-            stats = self._buf.stats()
-            success = bool(stats.get("success", True))
-            status = str(stats.get("return_status", ""))
-        except Exception:  # noqa: BLE001
-            success, status = True, ""
-        if not success:
-            return self._fail(f"solver: {status or 'failed'}", violation)
-        if not (np.all(np.isfinite(u_flat)) and math.isfinite(d1[0]) and math.isfinite(d2[0])
-                and math.isfinite(violation)):
+        n = self._u.size
+        d1, d2, violation, umax2 = (float(v) for v in out[n:])
+        if code != 0 or not stats.get("success", False):
+            return self._fail(f"solver: {stats.get('return_status', 'failed')}", violation)
+        if not math.isfinite(float(out.sum())):
             return self._fail("solver: non-finite solution", violation)
         if violation > self.params.tolerance:
             return self._fail(f"solver: constraint violation {violation:.2e}", violation)
-        u = u_flat.reshape(-1, 2).copy()
-        norm = np.hypot(u[:, 0], u[:, 1])
-        over = norm > self.params.max_speed
-        if np.any(over):
-            u[over] *= (self.params.max_speed / norm[over])[:, None]
-        return QpResult(u, float(d1[0]), float(d2[0]), True, "ok", violation)
+        u = self._u.reshape(-1, 2).copy()
+        vmax = self.params.max_speed
+        if umax2 > vmax * vmax:  # tiny polygon/rounding excess: scale those rows onto the disc
+            norm2 = u[:, 0] ** 2 + u[:, 1] ** 2
+            over = norm2 > vmax * vmax
+            u[over] *= (vmax * (1.0 - 1e-12) / np.sqrt(norm2[over]))[:, None]
+        return QpResult(u, d1, d2, True, "ok", violation)
 
     @staticmethod
     def _fill_slots(target: np.ndarray, rows: Sequence[Sequence[float]] | None, width: int,
