@@ -37,6 +37,7 @@ the inputs):
     cell, exact disc-versus-square geometry, 1e-3 m tolerance;
   * boundary: every disc inside the workspace, 1e-3 m tolerance;
   * speed: |u_i| <= max_speed + 1e-9 on every sample;
+  * motion: the recorded positions move no faster than max_speed between samples;
   * settle: time_reached - time_chosen <= 1.05 settle_time for every letter;
     a target still unreached when the run ended is fine only if the run ended
     within 1.05 settle_time of choosing it;
@@ -75,7 +76,8 @@ SETTLE_ALLOWANCE = 0.05
 MAX_FINDINGS_PER_CHECK = 25
 
 CHECK_ORDER = ("record", "start", "init", "assumptions", "safety", "only", "liveness",
-               "separation", "obstacles", "boundary", "speed", "settle", "arrival", "qp")
+               "separation", "obstacles", "boundary", "speed", "motion", "settle", "arrival",
+               "qp")
 
 
 @dataclass(frozen=True)
@@ -284,6 +286,7 @@ class _Checker:
         self.check_obstacles()
         self.check_boundary()
         self.check_speed()
+        self.check_motion()
         self.check_settle()
         self.check_arrival()
         self.check_qp()
@@ -527,7 +530,7 @@ class _Checker:
         blocked = np.zeros((grid.columns + 2, grid.rows + 2), dtype=bool)
         for c, r in grid.obstacles:
             blocked[c + 1, r + 1] = True
-        reach = int(math.ceil(radius / s)) + 1
+        reach = max(1, int(math.ceil(radius / s)))
         base = np.floor(x / s).astype(int)
         clearance = np.full(x.shape[:2], np.inf)
         where = np.full(x.shape[:2] + (2,), -1, dtype=int)
@@ -596,6 +599,28 @@ class _Checker:
         k = int(np.argmax(worst))
         self.stats["max_speed"] = float(worst[k])
         self.row("speed", f"max {worst[k]:.3f} m/s (t = {t[k]:.2f} s), limit {limit} m/s")
+
+    def check_motion(self) -> None:
+        """The recorded positions themselves never move faster than max_speed."""
+        x, t = self.run.positions, self.run.times
+        limit = self.mission.swarm.max_speed
+        if len(t) < 2:
+            self.row("motion", "one sample")
+            return
+        dt = np.diff(t)
+        speed = np.linalg.norm(np.diff(x, axis=0), axis=2) / dt[:, None]
+        worst = speed.max(axis=1)
+        bad = worst > limit * (1 + 1e-6) + 1e-6
+        for a, b in self._episodes(bad):
+            k = a + int(np.argmax(worst[a:b]))
+            i = int(np.argmax(speed[k]))
+            self.add("motion", FAILURE, f"robot {i} moves {worst[k] * dt[k]:.3f} m in "
+                                        f"{dt[k]:.3f} s ({worst[k]:.2f} m/s, max_speed {limit} "
+                                        f"m/s) between t = {t[k]:.2f} and {t[k + 1]:.2f} s",
+                     t[k])
+        k = int(np.argmax(worst))
+        self.stats["max_position_speed"] = float(worst[k])
+        self.row("motion", f"positions move at most {worst[k]:.3f} m/s between samples")
 
     def check_settle(self) -> None:
         limit = self.mission.control.settle_time * (1.0 + SETTLE_ALLOWANCE)

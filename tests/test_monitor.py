@@ -84,7 +84,7 @@ def test_robot_outside_the_workspace(mission, good):
     def outside(t, p):
         p[sample(good, 1.0), 0] = (0.02, 0.5)  # the disc crosses x = 0
     report = check(mission, runs.edit_positions(good, outside))
-    assert failing_kinds(report) == {"boundary"}
+    assert "boundary" in failing_kinds(report)
     assert "by 0.030 m" in report.of("boundary")[0].message
 
 
@@ -103,6 +103,14 @@ def test_liveness_required_by_default_on_long_runs(mission):
     loop = [runs.GOOD_STEPS[8], runs.GOOD_STEPS[7]] * (monitor.liveness_horizon(mission) // 2)
     report = check(mission, runs.build_run(mission, steps + loop))
     assert failing_kinds(report) == {"liveness"}
+
+
+def test_positions_jumping_faster_than_max_speed(mission, good):
+    def jump(t, p):
+        p[sample(good, 9.0):, 2] += (0.0, 0.3)  # 0.3 m in one 0.05 s sample: 6 m/s
+    report = check(mission, runs.edit_positions(good, jump))
+    assert "motion" in failing_kinds(report) and "speed" not in failing_kinds(report)
+    assert report.of("motion")[0].message.startswith("robot 2 moves 0.3")
 
 
 def test_too_slow_step(mission):
