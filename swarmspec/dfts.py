@@ -289,3 +289,8 @@ def why_missing_edge(mission: Mission, src: State, dst: State) -> str | None:
         if reason:
             return f"robot {i}'s path from {_fmt(p)} to {_fmt(q)} {reason}"
     return None
+
+
+def unusable_formations(mission: Mission) -> tuple[str, ...]:
+    """Formations declared but usable nowhere (no cell where they fit and are allowed)."""
+    return build(mission).unusable_formations()

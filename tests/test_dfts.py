@@ -49,6 +49,7 @@ def test_corridor_admits_the_thin_formation_only():
     assert [s for s in d.states() if s[1] == "across"] == []
     assert len([s for s in d.states() if s[1] == "along"]) == 3  # end cells: wall
     assert d.unusable_formations() == ("across", "ghost")
+    assert dfts.unusable_formations(mission()) == ("across", "ghost")
 
 
 def test_why_missing_names_robot_and_cell():
