@@ -55,6 +55,7 @@ from __future__ import annotations
 import json
 import math
 import sys
+import textwrap
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -476,8 +477,9 @@ class _Checker:
             else:
                 self.add("liveness", WARNING, message + f" (run too short to judge: fewer than "
                                                         f"{horizon} moves)")
-        parts = [f"{s.text}: {s.visits} visit(s), longest gap {s.longest_gap_steps} steps / "
-                 f"{s.longest_gap_seconds:.1f} s" for s in self.liveness if not s.assumption]
+        parts = [f"{s.text.removeprefix('always eventually ')}: {s.visits} visits, longest gap "
+                 f"{s.longest_gap_steps} steps / {s.longest_gap_seconds:.1f} s"
+                 for s in self.liveness if not s.assumption]
         self.row("liveness", "; ".join(parts) if parts else "no liveness guarantees")
 
     # physical checks
@@ -714,7 +716,10 @@ def render_table(report: MonitorReport, findings: int = 20) -> str:
     lines = [f"{'check':<{width}}  result   detail", f"{'-' * width}  -------  {'-' * 40}"]
     for r in report.rows:
         result = {"fail": "FAIL", "warn": "warn", "excused": "excused"}.get(r.result, "ok")
-        lines.append(f"{r.check:<{width}}  {result:<7}  {r.detail}")
+        parts = [p for line in r.detail.split("; ") for p in textwrap.wrap(line, 88)] \
+            if len(r.detail) > 88 else [r.detail]
+        lines.append(f"{r.check:<{width}}  {result:<7}  {parts[0]}")
+        lines.extend(f"{'':<{width}}  {'':<7}  {p}" for p in parts[1:])
     rank = {FAILURE: 0, WARNING: 1, EXCUSED: 2, INFO: 3}
     shown = sorted(report.findings, key=lambda f: rank.get(f.severity, 9))[:findings]
     if shown:
@@ -738,7 +743,7 @@ def render_table(report: MonitorReport, findings: int = 20) -> str:
 
 def report_json(report: MonitorReport) -> dict[str, object]:
     def clean(v: float) -> float | None:
-        return v if math.isfinite(v) else None
+        return round(v, 6) if math.isfinite(v) else None
 
     return {
         "ok": report.ok,

@@ -305,7 +305,9 @@ def plot_strip(mission: Mission, run: Run, path: str | Path, panels: int = 5) ->
     formation at its end, and the input values in its caption."""
     bounds = strip_bounds(run, panels)
     count = len(bounds)
-    fig = _figure(2.9 * count + 0.4, 3.9)
+    aspect = mission.grid.height / mission.grid.width
+    fig = plt.figure(figsize=(2.9 * count + 0.4, 2.5 * aspect + 1.45), dpi=110,
+                     layout="constrained")
     axes = fig.subplots(1, count, squeeze=False)[0]
     for p, (ax, (a, b)) in enumerate(zip(axes, bounds, strict=True)):
         plot_map(ax, mission, labels=False)
@@ -321,11 +323,9 @@ def plot_strip(mission: Mission, run: Run, path: str | Path, panels: int = 5) ->
             ax.set_ylabel("")
         ax.tick_params(labelsize=7)
     handles = [*_robot_handles(run.robots), _formation_handle(), *region_handles(mission)]
-    fig.legend(handles=handles, loc="lower center", ncol=min(len(handles), 8, 2 * count + 1),
-               fontsize=8,
-               frameon=False, bbox_to_anchor=(0.5, -0.02))
+    fig.legend(handles=handles, loc="outside lower center", fontsize=8, frameon=False,
+               ncol=min(len(handles), 4 * count))
     fig.suptitle(f"{mission.name}: the run in {count} panels", fontsize=10)
-    fig.tight_layout(rect=(0, 0.07, 1, 1.02))
     return _save(fig, path)
 
 
