@@ -59,20 +59,6 @@ def cmd_lint(args: argparse.Namespace) -> int:
     return worst
 
 
-def cmd_demo(args: argparse.Namespace) -> int:
-    print(f"== lint {args.file}")
-    outcome = front_end(args.file)
-    if isinstance(outcome, int):
-        return outcome
-    mission = outcome.mission
-    assert mission is not None
-    print(f"{args.file}: mission '{mission.name}' is valid: {mission.grid.columns} x "
-          f"{mission.grid.rows} grid, {mission.swarm.robots} robots, "
-          f"{len(mission.formations)} formations, {len(mission.assumptions)} assumptions, "
-          f"{len(mission.guarantees)} guarantees")
-    return EXIT_OK
-
-
 def _check_report(path: str, res: Any) -> dict[str, Any]:
     why = res.explanation
     return {
@@ -116,16 +102,109 @@ def cmd_check(args: argparse.Namespace) -> int:
     if res.realizable:
         print(f"  strategy: {res.strategy_nodes} nodes")
     else:
-        why = res.explanation
-        assert why is not None
-        print(f"  why: {why.message}")
-        if why.core:
-            print("  a minimal set of guarantees that is already unrealizable:")
-            for c in why.core:
-                print(f"    {c.span.file}:{c.span.line}:{c.span.column}: guarantee {c.text}")
+        _print_why(res, sys.stdout)
     stages = ", ".join(f"{k} {v:.3f} s" for k, v in res.timings.items())
     print(f"  time: {stages}; total {time.perf_counter() - t0:.3f} s")
     return EXIT_OK if res.realizable else EXIT_ERRORS
+
+
+def _print_why(res: Any, out: Any) -> None:
+    """Why a mission is unrealizable, pointing at the culprit guarantees."""
+    why = res.explanation
+    assert why is not None
+    print(f"  why: {why.message}", file=out)
+    if why.core:
+        print("  a minimal set of guarantees that is already unrealizable:", file=out)
+        for c in why.core:
+            print(f"    {c.span.file}:{c.span.line}:{c.span.column}: guarantee {c.text}",
+                  file=out)
+
+
+def _synthesize(path: str) -> tuple[Any, Any] | int:
+    """Front end plus synthesis; prints what went wrong and returns an exit code if so."""
+    from swarmspec import synth
+
+    outcome = front_end(path)
+    if isinstance(outcome, int):
+        return outcome
+    mission = outcome.mission
+    assert mission is not None
+    res = synth.synthesize(mission)
+    if not res.realizable or res.strategy is None:
+        print(f"{path}: unrealizable: no controller was written", file=sys.stderr)
+        _print_why(res, sys.stderr)
+        return EXIT_ERRORS
+    return mission, res
+
+
+def cmd_compile(args: argparse.Namespace) -> int:
+    """Lint, check realizability, synthesize and write the controller module."""
+    import shlex
+    import time
+    from pathlib import Path
+
+    from swarmspec import compiler
+
+    t0 = time.perf_counter()
+    done = _synthesize(args.file)
+    if isinstance(done, int):
+        return done
+    mission, res = done
+    try:
+        name = compiler.check_module_name(args.name) if args.name else None
+    except compiler.ModuleNameError as exc:
+        print(f"error: --name: {exc}", file=sys.stderr)
+        return EXIT_CANNOT_RUN
+    if name is None:
+        name = compiler.default_module_name(mission)
+        if name != mission.name:
+            print(f"note: mission name '{mission.name}' is a Python keyword; the module is "
+                  f"named '{name}' (set it with --name)", file=sys.stderr)
+    out = Path(args.output) if args.output else compiler.default_output(mission, name,
+                                                                        args.format)
+    command = "swarmspec compile " + " ".join(shlex.quote(a) for a in args.argv)
+    try:
+        artifact = compiler.emit(mission, res.strategy, module_name=name, fmt=args.format,
+                                 source_file=args.file, command=command, out=out)
+    except OSError as exc:
+        print(f"error: cannot write {out}: {exc.strerror}", file=sys.stderr)
+        return EXIT_CANNOT_RUN
+    size = len(artifact.text.encode("utf-8"))
+    print(f"{args.file}: wrote {out} ({size / 1024:.1f} KiB, strategy of "
+          f"{res.strategy.size} nodes) in {time.perf_counter() - t0:.2f} s")
+    if args.format == "python":
+        print(f"  use it: import sys; sys.path.insert(0, {str(out.parent)!r}); "
+              f"import {name}; ctl = {name}.Controller()")
+    return EXIT_OK
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    """Compile (cached), run the closed loop, monitor it, write the record and figures."""
+    from swarmspec import pipeline
+
+    return pipeline.simulate_command(args)
+
+
+def cmd_monitor(args: argparse.Namespace) -> int:
+    from swarmspec.monitor import main_monitor
+
+    return main_monitor(args.run_dir, args.mission, fmt=args.format)
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    from swarmspec import pipeline
+
+    return pipeline.demo_command(args)
+
+
+def cmd_demo_waypoint(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from swarmspec.plots import plot_fig3
+
+    path = plot_fig3(Path(args.out) / "waypoint.png")
+    print(f"wrote {path} (the paper's Fig. 3: one waypoint past an obstacle within T_ud)")
+    return EXIT_OK
 
 
 def cmd_graph(args: argparse.Namespace) -> int:
@@ -175,9 +254,53 @@ def build_parser() -> argparse.ArgumentParser:
     lint.add_argument("--format", choices=("text", "json"), default="text",
                       help="text (default, with source excerpts) or json (one object per line)")
 
-    demo = add("demo", cmd_demo, "run the whole pipeline on a mission",
-               "example:\n  swarmspec demo specs/paper_case.swarm\n")
+    demo = add("demo", cmd_demo, "run the whole pipeline on a mission: lint, check, compile, "
+               "simulate, monitor, figures", "example:\n  swarmspec demo specs/paper_case.swarm\n")
     demo.add_argument("file", metavar="FILE")
+    demo.add_argument("--out", metavar="DIR", help="where to write (default runs/<mission>)")
+    demo.add_argument("--duration", type=float, default=60.0, metavar="S")
+
+    comp = add("compile", cmd_compile, "write the standalone controller module of a mission",
+               "examples:\n  swarmspec compile specs/paper_case.swarm\n"
+               "  swarmspec compile specs/paper_case.swarm -o robot/ctl.py --name ctl\n"
+               "  swarmspec compile specs/paper_case.swarm --format json\n"
+               "exit status: 0 written, 1 errors or unrealizable (nothing written), "
+               "2 cannot run\n")
+    comp.add_argument("file", metavar="MISSION")
+    comp.add_argument("-o", "--output", metavar="OUT",
+                      help="output file (default build/<mission>.py or .json)")
+    comp.add_argument("--name", help="module name (default: the mission name)")
+    comp.add_argument("--format", choices=("python", "json"), default="python")
+
+    sim = add("simulate", cmd_simulate, "simulate the compiled controller in closed loop and "
+              "check the run with the monitor",
+              "examples:\n  swarmspec simulate specs/paper_case.swarm --plot\n"
+              "  swarmspec simulate specs/paper_case.swarm --inputs scenario.json --gif\n"
+              "  swarmspec simulate specs/warehouse.swarm --random --seed 3 --duration 120\n"
+              "exit status: 0 the run satisfies the mission, 1 it does not (or errors), "
+              "2 cannot run\n")
+    sim.add_argument("file", metavar="MISSION")
+    source = sim.add_mutually_exclusive_group()
+    source.add_argument("--inputs", metavar="SCENARIO",
+                        help="scenario JSON: initial values and timed events")
+    source.add_argument("--random", action="store_true",
+                        help="a random environment that respects the assumptions (default)")
+    sim.add_argument("--duration", type=float, default=60.0, metavar="S")
+    sim.add_argument("--dt", type=float, default=0.01, metavar="S")
+    sim.add_argument("--seed", type=int, default=0, metavar="N")
+    sim.add_argument("--out", metavar="DIR", help="run directory (default runs/<mission>)")
+    sim.add_argument("--plot", action="store_true", help="write the PNG figures")
+    sim.add_argument("--gif", action="store_true", help="write an animation (run.gif)")
+
+    mon = add("monitor", cmd_monitor, "check a recorded run against its mission",
+              "example:\n  swarmspec monitor runs/paper_case\n")
+    mon.add_argument("run_dir", metavar="RUN_DIR")
+    mon.add_argument("--mission", metavar="FILE", help="default: the run's mission file")
+    mon.add_argument("--format", choices=("text", "json"), default="text")
+
+    wp = add("demo-waypoint", cmd_demo_waypoint, "reproduce the paper's Fig. 3 (one waypoint "
+             "reached in fixed time past an obstacle)")
+    wp.add_argument("--out", metavar="DIR", default="runs")
 
     check = add("check", cmd_check, "synthesize a strategy: is the mission realizable?",
                 "examples:\n  swarmspec check specs/paper_case.swarm\n"
@@ -202,6 +325,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    args.argv = list(sys.argv[2:] if argv is None else argv[1:])
     if not getattr(args, "handler", None):
         parser.print_help()
         return EXIT_CANNOT_RUN

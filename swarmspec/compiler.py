@@ -6,6 +6,8 @@ byte-identical for the same mission, module name and command.
 
 from __future__ import annotations
 
+import functools
+import hashlib
 import keyword
 import re
 from dataclasses import dataclass
@@ -62,3 +64,25 @@ def emit(mission: Mission, strategy: Strategy, *, module_name: str, fmt: str,
     if not out.exists() or out.read_text("utf-8") != text:
         out.write_text(text, encoding="utf-8")
     return Artifact(out, text, module_name)
+
+
+@functools.cache
+def toolchain_fingerprint() -> str:
+    """Hash of swarmspec's own code: a cached module is stale when any of it changes."""
+    package = Path(__file__).resolve().parent
+    digest = hashlib.sha256()
+    for path in sorted([*package.rglob("*.py"), *package.rglob("*.j2")]):
+        digest.update(path.relative_to(package).as_posix().encode())
+        digest.update(path.read_bytes())
+    return digest.hexdigest()
+
+
+def cached_module(mission: Mission, strategy: Strategy, cache: Path) -> Path:
+    """The compiled module for this source text and this swarmspec, reused when built."""
+    key = hashlib.sha256((mission.source_sha256 + toolchain_fingerprint()).encode()).hexdigest()
+    name = f"{mission.name}_{key[:16]}"
+    path = cache / f"{name}.py"
+    if not path.exists():
+        emit(mission, strategy, module_name=name, fmt="python", source_file=mission.file,
+             command=f"swarmspec simulate {mission.file}", out=path)
+    return path

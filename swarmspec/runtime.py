@@ -168,6 +168,9 @@ class SwarmController:
         self._node: int | None = None
         self._box: Box | None = None
         self._next_box: Box | None = None
+        self._boxes: dict[tuple[tuple[tuple[int, int], str], tuple[tuple[int, int], str]],
+                          Box] = {}
+        self._reached_memo: tuple[object, np.ndarray, bool] | None = None
 
     # -- inputs and positions -------------------------------------------------------
     def _valuation(self, inputs: Mapping[str, object]) -> int:
@@ -265,10 +268,16 @@ class SwarmController:
                      if (c, r) == cell and v == valuation), None)
 
     def _reached(self, x: np.ndarray) -> bool:
+        # at_target() and step() usually see the same positions: decide only once.
+        memo = self._reached_memo
+        if memo is not None and memo[0] == self.target and np.array_equal(memo[1], x):
+            return memo[2]
         assert self.target is not None
         cell, formation = self.target
-        return reached(x, self.program.center(cell), self.program.offsets(formation),
-                       self.params.goal_tolerance, self.params.formation_tolerance)
+        result = reached(x, self.program.center(cell), self.program.offsets(formation),
+                         self.params.goal_tolerance, self.params.formation_tolerance)
+        self._reached_memo = (self.target, x.copy(), result)
+        return result
 
     def _advance(self, valuation: int) -> None:
         """The abstract step is over: take the strategy's move for these inputs."""
@@ -297,7 +306,9 @@ class SwarmController:
 
     def _move_box(self, a: tuple[tuple[int, int], str], b: tuple[tuple[int, int], str]) -> Box:
         """Obstacle-free box for robot centres during the abstract move a -> b."""
-        return move_box(self.program, a, b, self.params.radius)
+        if (a, b) not in self._boxes:
+            self._boxes[a, b] = move_box(self.program, a, b, self.params.radius)
+        return self._boxes[a, b]
 
     @staticmethod
     def _inside(x: np.ndarray, box: Box | None) -> bool:

@@ -13,7 +13,7 @@ import json
 import random
 import sys
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from types import ModuleType
 from typing import Protocol
@@ -171,7 +171,8 @@ def simulate(module: ModuleType, mission: Mission, environment: Environment, *,
     formation_index = {name: k for k, name in enumerate(program.formation_names)}
     valuation_of = {v: k for k, v in enumerate(program.valuations)}
     (cell, formation) = ctl.target
-    word = [_letter(mission, 0, inputs, cell, formation, 0.0)]
+    letters = _Letters(mission)
+    word = [letters.make(0, inputs, cell, formation, 0.0)]
     reached_at: list[float | None] = [None]
     for k in range(steps):
         t = k * dt
@@ -183,7 +184,7 @@ def simulate(module: ModuleType, mission: Mission, environment: Environment, *,
         u = ctl.step(x, inputs)
         if ctl.stats["abstract_steps"] != before:
             (cell, formation) = ctl.target
-            word.append(_letter(mission, len(word), inputs, cell, formation, t))
+            word.append(letters.make(len(word), inputs, cell, formation, t))
             reached_at.append(None)
         positions[k] = x
         velocities[k] = u
@@ -193,20 +194,29 @@ def simulate(module: ModuleType, mission: Mission, environment: Environment, *,
         x = x + dt * u
         if progress is not None and k % 100 == 0:
             progress(t)
-    letters = tuple(
-        Letter(l.step, l.inputs, l.cell, l.formation, l.time_chosen, reached, l.props)
-        for l, reached in zip(word, reached_at, strict=True))
+    final = tuple(replace(letter, time_reached=reached)
+                  for letter, reached in zip(word, reached_at, strict=True))
     return Run(
         mission_file=mission.file, source_sha256=mission.source_sha256, dt=dt,
         formation_names=tuple(program.formation_names), input_names=tuple(program.input_names),
         valuations=tuple(tuple(v) for v in program.valuations), times=times,
         positions=positions, velocities=velocities, target_cells=target_cells,
-        target_formations=target_formations, valuation_index=valuation_index, word=letters,
+        target_formations=target_formations, valuation_index=valuation_index, word=final,
         qp_solves=ctl.stats["qp_solves"], qp_failures=ctl.stats["qp_failures"],
         assumption_violations=ctl.stats["assumption_violations"])
 
 
-def _letter(mission: Mission, step: int, inputs: Inputs, cell: tuple[int, int],
-            formation: str, time: float) -> Letter:
-    return Letter(step, dict(inputs), (int(cell[0]), int(cell[1])), formation, time, None,
-                  propositions(mission, cell, formation, inputs))
+class _Letters:
+    """Builds the letters of the word, computing each state's propositions once."""
+
+    def __init__(self, mission: Mission) -> None:
+        self.mission = mission
+        self.props: dict[tuple[object, ...], tuple[str, ...]] = {}
+
+    def make(self, step: int, inputs: Inputs, cell: tuple[int, int], formation: str,
+             time: float) -> Letter:
+        cell = (int(cell[0]), int(cell[1]))
+        key = (cell, formation, *inputs.values())
+        if key not in self.props:
+            self.props[key] = propositions(self.mission, cell, formation, inputs)
+        return Letter(step, dict(inputs), cell, formation, time, None, self.props[key])
