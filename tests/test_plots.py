@@ -171,3 +171,12 @@ guarantee always eventually (zone_a | zone_b)
     assert count(pixels, plots.PALETTE[0]) > 100 and count(pixels, plots.PALETTE[1]) > 50
     assert rgb(plots.plot_strip(m, r, tmp_path / "other_strip.png", panels=2)).size
     assert rgb(plots.plot_abstract(m, r, tmp_path / "other_abstract.png")).size
+
+
+def test_figures_for_one_run(tmp_path, mission):
+    short = runs.good_run(mission)
+    out = plots.figures(mission, short, tmp_path / "figs", max_frames=4)
+    assert [p.name for p in out] == ["run.png", "strip.png", "abstract.png", "run.gif"]
+    assert all(p.stat().st_size > 1000 for p in out)
+    with Image.open(out[-1]) as im:
+        assert im.n_frames == 4
