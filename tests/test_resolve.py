@@ -470,3 +470,23 @@ def test_all_semantic_errors_reported_in_one_run() -> None:
         assert code in found
     assert all(d.severity in (Severity.ERROR, Severity.WARNING, Severity.INFO)
                for d in diagnostics(text))
+
+
+# --- docs/language.md stays in step with the parameters -------------------------------------
+
+def test_language_reference_lists_every_parameter_and_default() -> None:
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parent.parent / "docs" / "language.md").read_text("utf-8")
+    rows = {line.split("|")[1].strip().strip("`"): line.split("|")
+            for line in text.splitlines() if line.startswith("| `")}
+    for param in (*SWARM_PARAMS, *CONTROL_PARAMS):
+        assert param.key in rows, param.key
+        default = rows[param.key][3].strip()
+        if param.default is None:
+            assert "required" in default
+        elif isinstance(param.default, str):
+            assert default == f"`{param.default}`"
+            assert all(f"`{choice}`" in rows[param.key][4] for choice in param.choices)
+        else:
+            assert float(default.strip("`")) == param.default, param.key
