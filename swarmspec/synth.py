@@ -438,9 +438,21 @@ def extract(mission: Mission, eg: ExplicitGame, z: np.ndarray,
         if (need & (succ[j] < 0)).any():
             bad = int(np.flatnonzero(need & (succ[j] < 0))[0])
             raise InternalError(f"no strategy move from position {bad // V} for goal {j}")
+    # Entering a position credits the goals that already hold there: the mode
+    # recorded is the first goal, from the pursued one on, not yet satisfied
+    # (unchanged if all hold). This merges nodes without changing the moves.
+    norm = np.empty((n, P), dtype=np.int64)
+    for m in range(n):
+        norm[m] = m
+        found = np.zeros(P, dtype=bool)
+        for k in range(n):
+            c = (m + k) % n
+            sel = ~found & ~eg.sys_goals[c]
+            norm[m, sel] = c
+            found |= sel
     # BFS over nodes (position, mode) from the sorted initial nodes
     number = np.full(P * n, -1, dtype=np.int64)
-    init_nodes = np.array([p * n for _, _, p in starts], dtype=np.int64)
+    init_nodes = np.array([p * n + norm[0, p] for _, _, p in starts], dtype=np.int64)
     _, first = np.unique(init_nodes, return_index=True)
     frontier = init_nodes[np.sort(first)]
     order = [frontier]
@@ -450,7 +462,8 @@ def extract(mission: Mission, eg: ExplicitGame, z: np.ndarray,
     while len(frontier):
         p, j = frontier // n, frontier % n
         mids = p[:, None] * V + np.arange(V)[None, :]
-        nxt = succ[j[:, None], mids] * n + next_mode[j, p][:, None]
+        q = succ[j[:, None], mids]
+        nxt = q * n + norm[next_mode[j, p][:, None], np.maximum(q, 0)]
         nxt = np.where(eg.env_ok[p], nxt, -1)
         rows.append(nxt)
         flat = nxt.ravel()
@@ -477,7 +490,7 @@ def extract(mission: Mission, eg: ExplicitGame, z: np.ndarray,
         node_valuation=tuple(int(v) for v in pos % V),
         goals=tuple(int(j) for j in nodes % n),
         successors=tuple(tuple(int(x) for x in row) for row in table.tolist()),
-        initial=tuple((cell, v, int(number[p * n])) for cell, v, p in starts),
+        initial=tuple((cell, v, int(number[p * n + norm[0, p]])) for cell, v, p in starts),
     )
 
 
@@ -545,7 +558,7 @@ def synthesize(mission: Mission, backend: str = "omega", cross_check: bool = Tru
     if z_bdd is not None and cross_check:
         _cross_check(g, eg, z_bdd, z)
         lap("cross-check")
-    for cell, v, p in starts:
+    for _cell, _v, p in starts:
         if not z[p]:
             why = explain(mission, eg, starts)
             lap("explain")
