@@ -265,38 +265,58 @@ def plot_run(mission: Mission, run: Run, path: str | Path, *, snapshots: int = 8
     return _save(fig, path)
 
 
-def strip_bounds(run: Run, panels: int = 5) -> list[tuple[int, int]]:
-    """Sample ranges [a, b] of the panels: split at input changes first, then at reached
-    waypoints in the middle of the longest panels."""
+def _move_samples(run: Run) -> list[int]:
+    """Sample indices at which a move (a change of abstract state) was reached."""
+    word, out = run.word, []
+    for prev, x in zip(word, word[1:], strict=False):
+        if x.time_reached is not None and (x.cell, x.formation) != (prev.cell, prev.formation):
+            out.append(int(np.searchsorted(run.times, x.time_reached)))
+    return out
+
+
+def strip_end(run: Run) -> int:
+    """Last sample worth showing: 1 s after the last move or input change (the swarm only
+    holds its state after that)."""
     n = len(run.times)
-    panels = max(1, min(panels, n - 1 if n > 1 else 1))
-    changes = [int(k) for k in np.flatnonzero(np.diff(run.valuation_index)) + 1]
-    cuts: list[int] = []
+    changes = (np.flatnonzero(np.diff(run.valuation_index)) + 1).tolist()
+    marks = _move_samples(run) + changes
+    if not marks or n < 2:
+        return n - 1
+    settle = int(round(1.0 / max(run.dt, 1e-9)))
+    return min(n - 1, max(marks) + settle)
+
+
+def strip_bounds(run: Run, panels: int = 5) -> list[tuple[int, int]]:
+    """Sample ranges [a, b] of the panels over [0, strip_end(run)]: split at input changes
+    first, then the panel with the most moves at its middle move."""
+    end = strip_end(run)
+    panels = max(1, min(panels, end if end > 0 else 1))
+    changes = [int(k) for k in np.flatnonzero(np.diff(run.valuation_index)) + 1
+               if 0 < k < end]
     if len(changes) > panels - 1:
         keep = np.linspace(0, len(changes) - 1, panels - 1).round().astype(int)
         cuts = sorted({changes[i] for i in keep})
     else:
         cuts = list(changes)
-    reached = sorted({int(np.searchsorted(run.times, x.time_reached)) for x in run.word
-                      if x.time_reached is not None} - {0})
-    reached = [k for k in reached if 0 < k < n - 1]
+    moves = sorted({k for k in _move_samples(run) if 0 < k < end})
     while len(cuts) < panels - 1:
-        edges = [0, *sorted(cuts), n - 1]
-        spans = sorted(zip(edges, edges[1:], strict=False), key=lambda e: e[0] - e[1])
-        placed = False
-        for a, b in spans:
-            middle = (a + b) / 2
-            inside = [k for k in reached if a + 1 < k < b - 1 and k not in cuts]
-            if inside:
-                cuts.append(min(inside, key=lambda k: abs(k - middle)))
-                placed = True
-                break
-        if not placed:
-            a, b = spans[0]
-            if b - a < 2:
-                break
-            cuts.append((a + b) // 2)
-    edges = [0, *sorted(set(cuts)), n - 1]
+        edges = [0, *sorted(cuts), end]
+
+        def inside(span: tuple[int, int]) -> list[int]:
+            return [k for k in moves if span[0] + 1 < k < span[1] - 1]
+
+        # split the busiest panel (most moves) in the middle of its moves
+        spans = sorted(zip(edges, edges[1:], strict=False),
+                       key=lambda e: (-len(inside(e)), e[0] - e[1]))
+        busy = inside(spans[0])
+        if busy:
+            cuts.append(busy[len(busy) // 2])
+            continue
+        a, b = spans[0]
+        if b - a < 2:
+            break
+        cuts.append((a + b) // 2)
+    edges = [0, *sorted(set(cuts)), end]
     return [(a, b) for a, b in zip(edges, edges[1:], strict=False) if b > a]
 
 
@@ -325,7 +345,10 @@ def plot_strip(mission: Mission, run: Run, path: str | Path, panels: int = 5) ->
     handles = [*_robot_handles(run.robots), _formation_handle(), *region_handles(mission)]
     fig.legend(handles=handles, loc="outside lower center", fontsize=8, frameon=False,
                ncol=min(len(handles), 4 * count))
-    fig.suptitle(f"{mission.name}: the run in {count} panels", fontsize=10)
+    end = bounds[-1][1] if bounds else 0
+    tail = (f" (no moves after t = {run.times[end]:.1f} s of {run.duration:.1f} s)"
+            if end < len(run.times) - 1 else "")
+    fig.suptitle(f"{mission.name}: the run in {count} panels{tail}", fontsize=10)
     return _save(fig, path)
 
 
