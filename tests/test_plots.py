@@ -180,3 +180,12 @@ def test_figures_for_one_run(tmp_path, mission):
     assert all(p.stat().st_size > 1000 for p in out)
     with Image.open(out[-1]) as im:
         assert im.n_frames == 4
+
+
+def test_strip_skips_a_static_tail(mission):
+    parked = runs.build_run(mission, runs.GOOD_STEPS, hold=30.0)
+    end = plots.strip_end(parked)
+    assert end < len(parked.times) - 1
+    assert parked.times[end] == pytest.approx(parked.word[-1].time_reached + 1.0)
+    bounds = plots.strip_bounds(parked, 5)
+    assert len(bounds) == 5 and bounds[-1][1] == end
