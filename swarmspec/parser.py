@@ -10,6 +10,7 @@ from __future__ import annotations
 import difflib
 import functools
 import re
+from collections.abc import Iterator
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -41,9 +42,59 @@ def grammar_text() -> str:
             "utf-8")
 
 
+class _GluedKeyword(Exception):
+    """A keyword run together with the letters or digits after it (`start0`, `inb`)."""
+
+    def __init__(self, token: Token, word: str) -> None:
+        super().__init__(word)
+        self.token = token
+        self.word = word
+
+
+class _KeywordBoundary:
+    """Post-lexer: a keyword must end where a word ends.
+
+    The contextual lexer only tries the terminals the parser can accept next; where a
+    keyword is expected and a name is not (a statement's first word, `in`, `x`, `cell`,
+    `end`...), `start0` would otherwise read as `start` followed by `0`.
+    """
+
+    always_accept: tuple[str, ...] = ()
+
+    def __init__(self) -> None:
+        self.text = ""
+        self.keywords: frozenset[str] = frozenset()
+
+    def process(self, stream: Iterator[Token]) -> Iterator[Token]:
+        text = self.text
+        for token in stream:
+            end = token.end_pos
+            if (token.type in self.keywords and end is not None and end < len(text)
+                    and _WORD_CHAR.match(text, end)
+                    and not (token == "x" and text[end].isdigit())):  # `workspace 5x5`
+                word = _WORD.match(text, token.start_pos or 0)
+                raise _GluedKeyword(token, word.group() if word else str(token))
+            yield token
+
+
+_WORD_CHAR = re.compile(r"[A-Za-z0-9_]")
+_WORD = re.compile(r"[A-Za-z0-9_]+")
+_BOUNDARY = _KeywordBoundary()
+
+
 @functools.cache
 def _lark() -> Lark:
-    return Lark(grammar_text(), parser="lalr", propagate_positions=True, maybe_placeholders=False)
+    lark = Lark(grammar_text(), parser="lalr", propagate_positions=True,
+                maybe_placeholders=False, postlex=_BOUNDARY)
+    _BOUNDARY.keywords = frozenset(
+        t.name for t in lark.terminals
+        if t.pattern.type == "str" and re.fullmatch(r"[A-Za-z_]+", t.pattern.value))
+    return lark
+
+
+def _parse_text(text: str) -> Tree[Token]:
+    _BOUNDARY.text = text
+    return _lark().parse(text)
 
 
 @dataclass(frozen=True)
@@ -67,8 +118,8 @@ def parse(text: str, file: str = "<input>") -> ParseResult:
         work = _blank_statement(work, diag.span.line)
     while True:
         try:
-            tree = _lark().parse(work)
-        except UnexpectedInput as exc:
+            tree = _parse_text(work)
+        except (UnexpectedInput, _GluedKeyword) as exc:
             diag = _syntax_error(exc, work, file)
             if diag in diagnostics or len(diagnostics) >= MAX_ERRORS:
                 break
@@ -288,7 +339,7 @@ def _label_table() -> dict[object, tuple[str, str | None]]:
     for expected, help_text, examples in _LABELS:
         for example in examples:
             try:
-                _lark().parse(example)
+                _parse_text(example)
             except UnexpectedToken as exc:
                 table.setdefault(exc.state.position, (expected, help_text))
     return table
@@ -327,7 +378,24 @@ def _found_text(token: Token) -> str:
     return f"'{token.value}'"
 
 
-def _syntax_error(exc: UnexpectedInput, text: str, file: str) -> Diagnostic:
+def _glued_keyword(exc: _GluedKeyword, text: str, file: str) -> Diagnostic:
+    token, word = exc.token, exc.word
+    line, column = token.line or 1, token.column or 1
+    span = Span(file, line, column, line, column + len(word))
+    keyword = str(token)
+    if not _line_text(text, line)[:column - 1].strip():
+        close = difflib.get_close_matches(word, _STATEMENT_KEYWORDS, n=1, cutoff=0.6)
+        return error("E007", f"unknown statement '{word}'", span,
+                     suggestion=f"did you mean '{close[0]}'?" if close else
+                     "a statement starts with one of: " + ", ".join(_STATEMENT_KEYWORDS))
+    return error("E001", f"unexpected '{word}'", span,
+                 suggestion=f"if you mean the keyword '{keyword}', put a space after it: "
+                            f"'{keyword} {word[len(keyword):]}'")
+
+
+def _syntax_error(exc: UnexpectedInput | _GluedKeyword, text: str, file: str) -> Diagnostic:
+    if isinstance(exc, _GluedKeyword):
+        return _glued_keyword(exc, text, file)
     if isinstance(exc, UnexpectedToken):
         return _unexpected_token(exc, text, file)
     if isinstance(exc, UnexpectedCharacters):

@@ -390,3 +390,14 @@ def test_error_labels_are_consistent() -> None:
                 _lark().parse(example)
             state = caught.value.state.position
             assert seen.setdefault(state, what) == what, example
+
+
+def test_keywords_end_where_words_end() -> None:
+    (stmt,) = parse("starthome line\n", "t.swarm").diagnostics
+    assert (stmt.code, stmt.message) == ("E007", "unknown statement 'starthome'")
+    (only,) = parse("only line inhome\n", "t.swarm").diagnostics
+    assert only.message == "unexpected 'inhome'"
+    assert [type(s) for s in tree("workspace 5x5 cell 1\n").statements] == [sx.WorkspaceStmt]
+    # Keyword-like prefixes are fine inside names.
+    assert formula("always (alwaysx & notready -> next nextstep)") == (
+        "always", ("->", ("and", "alwaysx", "notready"), ("next", "nextstep")))
