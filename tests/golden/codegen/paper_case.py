@@ -24,6 +24,7 @@ import os
 import sys
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import casadi as ca
 import numpy as np
@@ -275,8 +276,7 @@ class QpParams:
         return self.separation + 2.0 * self.max_speed * 0.02
 
 
-@dataclass(frozen=True)
-class QpResult:
+class QpResult(NamedTuple):
     """Outcome of one QP solve.
 
     u: (r, 2) commands, |u_i| <= max_speed always (zeros when ok is False).
@@ -431,14 +431,20 @@ class FormationQp:
             self._slots = len(all_pairs)
         self._iu, self._ju = np.triu_indices(r, 1)
         self.function = self._build()
-        self._arg_arrays = [np.zeros(self.function.size1_in(k))
-                            for k in range(self.function.n_in())]
-        self._res_arrays = [np.zeros(self.function.size1_out(k))
-                            for k in range(self.function.n_out())]
-        self._x, self._w, self._f, self._box, self._hp, self._el = self._arg_arrays[:6]
+        # one flat input and one flat output vector: a solve is one zero-copy buffer call
+        sizes = self._sizes
+        self._in = np.zeros(sum(sizes))
+        self._out = np.zeros(2 * r + 4)
+        views, start = [], 0
+        for size in sizes:
+            views.append(self._in[start:start + size])
+            start += size
+        self._x, self._w, self._f, self._box, self._hp, self._el = views[:6]
+        self._sel = views[6] if self._local else None
+        self._u = self._out[:2 * r]
         self._box[:] = NO_BOX
-        for k in range(params.halfplanes):
-            self._hp[3 * k:3 * k + 3] = INACTIVE_HALFPLANE
+        self._fill_slots(self._hp, None, 3, INACTIVE_HALFPLANE)
+        self._fill_slots(self._el, None, 6, INACTIVE_ELLIPSE)
         self._new_buffer()
         self.calls = 0
         self.failures = 0
@@ -593,40 +599,50 @@ class FormationQp:
             self._conic = ca.conic("swarm_qp_conic", p.solver,
                                    {"h": hmat.sparsity(), "a": amat.sparsity()},
                                    _solver_options(p.solver))
-        mx_in = [ca.MX.sym(n, s.sparsity()) for n, s in zip(names, inputs, strict=True)]
-        a_mx, lba_mx, uba_mx = data(*mx_in)
-        sol = self._conic(h=hmat, g=qvec, a=a_mx, lba=lba_mx, uba=uba_mx, lbx=lbx, ubx=ubx)
-        z = sol["x"]
-        az = ca.mtimes(a_mx, z)
         # every row is either  A z <= uba  (lba = -inf) or  A z >= 0  (uba = +inf); only the
         # finite sides enter the check (inf / inf would be nan, and mmax skips nan)
         upper = [k for k in range(m) if not (isinstance(uba[k], float) and uba[k] == inf)]
         upper_set = set(upper)
         lower = [k for k in range(m) if k not in upper_set]  # these have lba = 0
-        viol = ca.mmax(ca.vertcat(
-            (az[upper] - uba_mx[upper]) / (1.0 + ca.fabs(uba_mx[upper])),
-            -az[lower],
-            (ca.fabs(z[:nu]) - p.max_speed) / (1.0 + p.max_speed),
-            -z[i_d2], (z[i_d2] - p.max_barrier_rate) / (1.0 + p.max_barrier_rate)))
+
+        def graph(args: list[ca.MX]) -> tuple[ca.MX, ca.MX, ca.MX, ca.MX, ca.MX]:
+            a_mx, lba_mx, uba_mx = data(*args)
+            sol = self._conic(h=hmat, g=qvec, a=a_mx, lba=lba_mx, uba=uba_mx, lbx=lbx, ubx=ubx)
+            z = sol["x"]
+            az = ca.mtimes(a_mx, z)
+            viol = ca.mmax(ca.vertcat(
+                (az[upper] - uba_mx[upper]) / (1.0 + ca.fabs(uba_mx[upper])),
+                -az[lower],
+                (ca.fabs(z[:nu]) - p.max_speed) / (1.0 + p.max_speed),
+                -z[i_d2], (z[i_d2] - p.max_barrier_rate) / (1.0 + p.max_barrier_rate)))
+            umax2 = ca.mmax(ca.sum1(ca.reshape(z[:nu], 2, r) ** 2))
+            return z[:nu], z[i_d1], z[i_d2], viol, umax2
+
         self.constraint_count = m
-        return ca.Function("swarm_qp", mx_in, [z[:nu], z[i_d1], z[i_d2], viol], names,
-                           ["u", "delta1", "delta2", "violation"])
+        mx_in = [ca.MX.sym(n, s.sparsity()) for n, s in zip(names, inputs, strict=True)]
+        named = ca.Function("swarm_qp", mx_in, list(graph(mx_in)[:4]), names,
+                            ["u", "delta1", "delta2", "violation"])
+        # the same QP with one flat input and one flat output, for the zero-copy buffer call
+        sizes = [s.numel() for s in inputs]
+        flat_in = ca.MX.sym("p", sum(sizes))
+        parts = ca.vertsplit(flat_in, [int(v) for v in np.cumsum([0, *sizes])])
+        self.flat_function = ca.Function("swarm_qp_flat", [flat_in],
+                                         [ca.vertcat(*graph(parts))])
+        self._sizes = sizes
+        return named
 
     def _new_buffer(self) -> None:
         """(Re)allocate solver memory; one warm-up call absorbs qpOASES' banner."""
-        buf, ev = self.function.buffer()
-        for k, arr in enumerate(self._arg_arrays):
-            buf.set_arg(k, memoryview(arr))
-        for k, arr in enumerate(self._res_arrays):
-            buf.set_res(k, memoryview(arr))
+        buf, ev = self.flat_function.buffer()
+        buf.set_arg(0, memoryview(self._in))
+        buf.set_res(0, memoryview(self._out))
         self._buf, self._eval = buf, ev
         if self.params.solver == "qpoases":
-            saved = [arr.copy() for arr in self._arg_arrays]
+            saved = self._in.copy()
             self._x[:] = np.arange(self._x.size) * 10.0  # a harmless, feasible problem
             with _quiet_stdout():
                 ev()
-            for arr, old in zip(self._arg_arrays, saved, strict=True):
-                arr[:] = old
+            self._in[:] = saved
 
     # -- solving ------------------------------------------------------------------------
     def _select_pairs(self, x: np.ndarray) -> int:
@@ -639,7 +655,8 @@ class FormationQp:
         idx = np.flatnonzero(d2 <= self.params.collision_radius ** 2)
         if idx.size > self._slots:
             return int(idx.size)
-        sel = self._arg_arrays[6]
+        sel = self._sel
+        assert sel is not None
         sel[:] = 0.0
         base = np.arange(idx.size) * r
         sel[base + self._iu[idx]] = 1.0
@@ -668,38 +685,34 @@ class FormationQp:
                 self._fill_slots(self._hp, halfplanes, 3, INACTIVE_HALFPLANE)
             if self._el.size or ellipses:
                 self._fill_slots(self._el, ellipses, 6, INACTIVE_ELLIPSE)
-            if not math.isfinite(float(self._x.sum()) + float(self._w.sum())
-                                 + float(self._f.sum()) + float(self._box.sum())
-                                 + float(self._hp.sum()) + float(self._el.sum())):
+            if not math.isfinite(float(self._in.sum())):
                 return self._fail("non-finite input", math.nan)
             if self._local:
                 needed = self._select_pairs(self._x.reshape(-1, 2))
                 if needed > self._slots:
                     return self._fail(f"local pairs exhausted: {needed} pairs within "
                                       f"local_radius, {self._slots} slots", math.nan)
-            for arr in self._res_arrays:  # an aborted evaluation leaves nan, never stale data
-                arr.fill(math.nan)
+            out = self._out
+            out.fill(math.nan)  # an aborted evaluation leaves nan, never stale data
             self._eval()
             code = self._buf.ret()
             stats = self._buf.stats()
         except Exception as exc:  # noqa: BLE001 - the controller must never crash here
             return self._fail(f"error: {type(exc).__name__}: {exc}", math.nan)
-        u_flat, d1_arr, d2_arr, viol = self._res_arrays
-        d1, d2, violation = float(d1_arr[0]), float(d2_arr[0]), float(viol[0])
+        n = self._u.size
+        d1, d2, violation, umax2 = (float(v) for v in out[n:])
         if code != 0 or not stats.get("success", False):
-            status = stats.get("return_status", "failed")
-            return self._fail(f"solver: {status}", violation)
-        if not math.isfinite(float(u_flat.sum()) + d1 + d2 + violation):
+            return self._fail(f"solver: {stats.get('return_status', 'failed')}", violation)
+        if not math.isfinite(float(out.sum())):
             return self._fail("solver: non-finite solution", violation)
         if violation > self.params.tolerance:
             return self._fail(f"solver: constraint violation {violation:.2e}", violation)
-        u = u_flat.reshape(-1, 2).copy()
+        u = self._u.reshape(-1, 2).copy()
         vmax = self.params.max_speed
-        norm2 = u[:, 0] ** 2 + u[:, 1] ** 2
-        if float(norm2.max()) > vmax * vmax:  # tiny polygon/rounding excess: scale the row
+        if umax2 > vmax * vmax:  # tiny polygon/rounding excess: scale those rows onto the disc
+            norm2 = u[:, 0] ** 2 + u[:, 1] ** 2
             over = norm2 > vmax * vmax
-            u[over] *= (vmax / np.sqrt(norm2[over]))[:, None]
-            np.clip(u, -vmax, vmax, out=u)
+            u[over] *= (vmax * (1.0 - 1e-12) / np.sqrt(norm2[over]))[:, None]
         return QpResult(u, d1, d2, True, "ok", violation)
 
     @staticmethod
@@ -875,6 +888,9 @@ class SwarmController:
         self._node: int | None = None
         self._box: Box | None = None
         self._next_box: Box | None = None
+        self._boxes: dict[tuple[tuple[tuple[int, int], str], tuple[tuple[int, int], str]],
+                          Box] = {}
+        self._reached_memo: tuple[object, np.ndarray, bool] | None = None
 
     # -- inputs and positions -------------------------------------------------------
     def _valuation(self, inputs: Mapping[str, object]) -> int:
@@ -972,10 +988,16 @@ class SwarmController:
                      if (c, r) == cell and v == valuation), None)
 
     def _reached(self, x: np.ndarray) -> bool:
+        # at_target() and step() usually see the same positions: decide only once.
+        memo = self._reached_memo
+        if memo is not None and memo[0] == self.target and np.array_equal(memo[1], x):
+            return memo[2]
         assert self.target is not None
         cell, formation = self.target
-        return reached(x, self.program.center(cell), self.program.offsets(formation),
-                       self.params.goal_tolerance, self.params.formation_tolerance)
+        result = reached(x, self.program.center(cell), self.program.offsets(formation),
+                         self.params.goal_tolerance, self.params.formation_tolerance)
+        self._reached_memo = (self.target, x.copy(), result)
+        return result
 
     def _advance(self, valuation: int) -> None:
         """The abstract step is over: take the strategy's move for these inputs."""
@@ -1004,7 +1026,9 @@ class SwarmController:
 
     def _move_box(self, a: tuple[tuple[int, int], str], b: tuple[tuple[int, int], str]) -> Box:
         """Obstacle-free box for robot centres during the abstract move a -> b."""
-        return move_box(self.program, a, b, self.params.radius)
+        if (a, b) not in self._boxes:
+            self._boxes[a, b] = move_box(self.program, a, b, self.params.radius)
+        return self._boxes[a, b]
 
     @staticmethod
     def _inside(x: np.ndarray, box: Box | None) -> bool:
