@@ -33,7 +33,7 @@ from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.patches import Circle, Patch, Rectangle  # noqa: E402
 
 from swarmspec.mission import OBSTACLE, Mission, Region  # noqa: E402
-from swarmspec.record import Run  # noqa: E402
+from swarmspec.record import Letter, Run  # noqa: E402
 
 HOME_COLOR = "#f7d33c"      # yellow
 GOAL_COLOR = "#3f7fd6"      # blue
@@ -184,22 +184,40 @@ def draw_swarm(ax: Axes, points: np.ndarray, radius: float, *, alpha: float = 1.
 
 def snapshot_indices(run: Run, limit: int = 8) -> list[int]:
     """Samples worth a formation snapshot: the start, every reached formation change or
-    region entry, the end (thinned out evenly to at most `limit`)."""
-    times = run.times
-    picks = [0]
-    word = run.word
-    for k in range(1, len(word)):
-        a, b = word[k - 1], word[k]
-        if b.time_reached is None:
+    region entry, then moves spread over the run, the end; at most one per abstract state
+    and at most `limit` (thinned out evenly)."""
+    times, word = run.times, run.word
+    last = len(times) - 1
+
+    def sample(x: Letter) -> int:
+        return min(max(int(np.searchsorted(times, x.time_reached)), 0), last)
+
+    events, moves = [], []
+    for a, b in zip(word, word[1:], strict=False):
+        if b.time_reached is None or (a.cell, a.formation) == (b.cell, b.formation):
             continue
         entered = set(b.props) - set(a.props) - set(b.inputs) - {b.formation}
-        if b.formation != a.formation or (entered and b.cell != a.cell):
-            picks.append(int(np.searchsorted(times, b.time_reached)))
-    picks.append(len(times) - 1)
-    picks = sorted({min(max(p, 0), len(times) - 1) for p in picks})
+        (events if b.formation != a.formation or (entered and b.cell != a.cell)
+         else moves).append(b)
+    chosen = [(0, (word[0].cell, word[0].formation))] if word else [(0, None)]
+    seen = {chosen[0][1]}
+    for x in events:
+        if (x.cell, x.formation) not in seen:
+            seen.add((x.cell, x.formation))
+            chosen.append((sample(x), (x.cell, x.formation)))
+    room = limit - len(chosen) - 1
+    fresh = [x for x in moves if (x.cell, x.formation) not in seen]
+    if room > 0 and fresh:
+        for i in np.unique(np.linspace(0, len(fresh) - 1, min(room, len(fresh))).round()
+                           .astype(int)):
+            x = fresh[int(i)]
+            if (x.cell, x.formation) not in seen:
+                seen.add((x.cell, x.formation))
+                chosen.append((sample(x), (x.cell, x.formation)))
+    picks = sorted({k for k, _ in chosen} | {last})
     if len(picks) > limit:
         inner = picks[1:-1]
-        keep = np.linspace(0, len(inner) - 1, limit - 2).round().astype(int)
+        keep = np.linspace(0, len(inner) - 1, max(0, limit - 2)).round().astype(int)
         picks = [picks[0], *[inner[i] for i in sorted(set(keep))], picks[-1]]
     return picks
 
