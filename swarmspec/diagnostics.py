@@ -232,7 +232,7 @@ CODES: dict[str, str] = {
     "E210": "an enumerated input used as a bool",
     "E211": "a define or region defined in terms of itself",
     "E212": "an input's initial value is not one of its values",
-    "E213": "defines nested more than MAX_DEFINE_DEPTH deep",
+    "E213": "defines using defines (or regions using regions) more than 50 levels deep",
     "W201": "an enumerated input with a single value",
     # E3xx: workspace, map and legend
     "E301": "a map row of the wrong width",

@@ -9,11 +9,10 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, replace
-from typing import Union
 
 from swarmspec.diagnostics import Span
 
-Value = Union[bool, str]
+Value = bool | str
 
 
 @dataclass(frozen=True)
@@ -94,7 +93,7 @@ class Eventually:
     span: Span
 
 
-Formula = Union[Const, Atom, Compare, Not, And, Or, Implies, Iff, Next, Always, Eventually]
+Formula = Const | Atom | Compare | Not | And | Or | Implies | Iff | Next | Always | Eventually
 Unary = (Not, Next, Always, Eventually)
 Binary = (And, Or, Implies, Iff)
 TEMPORAL = (Next, Always, Eventually)

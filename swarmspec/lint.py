@@ -126,7 +126,7 @@ def _valid(f: fm.Formula, fixed: dict[tuple[bool, str], bool]) -> bool | None:
     if len(keys) > MAX_TRUTH_TABLE_ATOMS:
         return None
     for values in itertools.product((False, True), repeat=len(keys)):
-        if not evaluate(f, {**fixed, **dict(zip(keys, values))}):
+        if not evaluate(f, {**fixed, **dict(zip(keys, values, strict=True))}):
             return False
     return True
 

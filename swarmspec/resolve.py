@@ -17,7 +17,6 @@ from itertools import combinations
 from swarmspec import formula as fm
 from swarmspec import syntax as sx
 from swarmspec.diagnostics import Diagnostic, Note, Span, error, warning
-from swarmspec.parser import MAX_NESTING
 from swarmspec.mission import (
     OBSTACLE,
     Cell,
@@ -33,9 +32,10 @@ from swarmspec.mission import (
     Start,
     Swarm,
 )
+from swarmspec.parser import MAX_NESTING
 
 MAX_DEFINE_DEPTH = 50
-"""Longest chain of defines using defines."""
+"""Longest chain of defines using defines (or regions using regions)."""
 
 MAX_EXPANDED_NESTING = 2 * MAX_NESTING
 """Deepest formula accepted once defines are expanded (later stages recurse over it)."""
@@ -304,7 +304,7 @@ class _Resolver:
                 continue
             glyph_region[glyph.char] = entry
         seen_regions: dict[str, Span] = {}
-        for glyph, entry in glyph_region.items():
+        for entry in glyph_region.values():
             if entry.region.text not in seen_regions:
                 if not self.declare(entry.region, "region"):
                     continue
@@ -360,6 +360,15 @@ class _Resolver:
         if name in done:
             return done[name]
         stmt = self.region_stmts[name]
+        if len(path) >= MAX_DEFINE_DEPTH:
+            if not self.too_deep_reported:
+                self.too_deep_reported = True
+                self.report(error("E213", f"regions refer to regions more than {MAX_DEFINE_DEPTH} "
+                                          "levels deep", stmt.name.span,
+                                  notes=[Note(" -> ".join([*path[:3], "...", name]))],
+                                  suggestion="flatten the chain of regions"))
+            done[name] = set()
+            return done[name]
         if name in path:
             self.report(error("E211", f"region '{name}' is defined in terms of itself",
                               stmt.name.span, notes=[Note(" -> ".join([*path, name]))]))
@@ -386,9 +395,11 @@ class _Resolver:
         if isinstance(expr, sx.RegionRef):
             return self.region_ref(expr.name, done, path)
         if isinstance(expr, sx.RegionUnion):
-            return self.eval_region(expr.left, done, path) | self.eval_region(expr.right, done, path)
+            left = self.eval_region(expr.left, done, path)
+            return left | self.eval_region(expr.right, done, path)
         if isinstance(expr, sx.RegionInter):
-            return self.eval_region(expr.left, done, path) & self.eval_region(expr.right, done, path)
+            left = self.eval_region(expr.left, done, path)
+            return left & self.eval_region(expr.right, done, path)
         return self.all_cells() - self.eval_region(expr.operand, done, path)
 
     def region_ref(self, name: sx.Name, done: dict[str, set[Cell]], path: list[str]) -> set[Cell]:
@@ -590,7 +601,8 @@ class _Resolver:
                               suggestion="give one (x, y) offset per robot"))
             return
         close = [(math.dist(a, b), i, j) for (i, a), (j, b)
-                 in combinations(enumerate(f.offsets), 2) if math.dist(a, b) < swarm.separation - 1e-12]
+                 in combinations(enumerate(f.offsets), 2)
+                 if math.dist(a, b) < swarm.separation - 1e-12]
         if close:
             gap, i, j = min(close)
             others = len(close) - 1

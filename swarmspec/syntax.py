@@ -8,7 +8,6 @@ Each node is a frozen dataclass with a `span`. Formulas use the nodes of
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Union
 
 from swarmspec.diagnostics import Span
 from swarmspec.formula import Formula
@@ -140,7 +139,8 @@ class RegionComplement:
     span: Span
 
 
-RegionExpr = Union[RegionCells, RegionRect, RegionRef, RegionUnion, RegionInter, RegionComplement]
+RegionExpr = (RegionCells | RegionRect | RegionRef | RegionUnion | RegionInter
+              | RegionComplement)
 
 
 @dataclass(frozen=True)
@@ -213,10 +213,10 @@ class ClauseStmt:
     span: Span
 
 
-Statement = Union[
-    MissionStmt, WorkspaceStmt, MapStmt, LegendStmt, RegionStmt, BlockStmt, FormationStmt,
-    OnlyStmt, InputStmt, DefineStmt, StartStmt, ClauseStmt,
-]
+Statement = (
+    MissionStmt | WorkspaceStmt | MapStmt | LegendStmt | RegionStmt | BlockStmt | FormationStmt
+    | OnlyStmt | InputStmt | DefineStmt | StartStmt | ClauseStmt
+)
 
 
 @dataclass(frozen=True)

@@ -280,6 +280,12 @@ def test_define_chain_too_deep() -> None:
     assert codes(text).count("E213") == 1
 
 
+def test_region_chain_too_deep() -> None:
+    chain = [f"region r{k} = r{k + 1}" for k in range(2000)]
+    text = add(*chain, "region r2000 = home", "guarantee always !r0")
+    assert codes(text) == ["E213"]
+
+
 def test_expanded_formula_too_deep() -> None:
     wide = " | ".join(["home"] * 90)
     # `a | home | ...` is left-nested: `a` sits at the bottom, so each define adds 90 levels.
