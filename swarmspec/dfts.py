@@ -130,10 +130,10 @@ def _stencils(mission: Mission) -> tuple[list[frozenset[geo.Rel]],
                                           list[list[frozenset[geo.Rel]]]]:
     size, radius = mission.grid.cell_size, mission.swarm.radius
     forms = mission.formations
-    state = [geo.stencil(geo.state_paths(f.offsets), radius, size) for f in forms]
-    move = [[geo.stencil(geo.move_paths(f.offsets, (dx * size, dy * size)), radius, size)
+    state = [geo.box_stencil(geo.state_paths(f.offsets), radius, size) for f in forms]
+    move = [[geo.box_stencil(geo.move_paths(f.offsets, (dx * size, dy * size)), radius, size)
              for _, (dx, dy) in DIRECTIONS] for f in forms]
-    switch = [[geo.stencil(geo.switch_paths(f.offsets, g.offsets), radius, size)
+    switch = [[geo.box_stencil(geo.switch_paths(f.offsets, g.offsets), radius, size)
                if f is not g else frozenset() for g in forms] for f in forms]
     return state, move, switch
 
@@ -235,6 +235,23 @@ def _blocked_reason(mission: Mission, a: geo.Point, b: geo.Point) -> str | None:
     return None
 
 
+def _box_reason(mission: Mission, paths: list[tuple[geo.Point, geo.Point]]) -> str | None:
+    """Why the bounding box of all robots along `paths` is not obstacle-free, or None."""
+    grid = mission.grid
+    lo, hi = geo.paths_box(paths, mission.swarm.radius)
+    for c in range(int(lo[0] // grid.cell_size) - 1, int(hi[0] // grid.cell_size) + 2):
+        for r in range(int(lo[1] // grid.cell_size) - 1, int(hi[1] // grid.cell_size) + 2):
+            box_lo = (c * grid.cell_size, r * grid.cell_size)
+            box_hi = (box_lo[0] + grid.cell_size, box_lo[1] + grid.cell_size)
+            overlaps = (box_lo[0] < hi[0] - geo.EPS and box_hi[0] > lo[0] + geo.EPS
+                        and box_lo[1] < hi[1] - geo.EPS and box_hi[1] > lo[1] + geo.EPS)
+            if overlaps and not grid.is_free((c, r)):
+                return (f"the robots' bounding box {_fmt(lo)}-{_fmt(hi)} overlaps "
+                        f"{'obstacle' if grid.contains((c, r)) else 'outside'} cell ({c},{r}), "
+                        "and the controller keeps the swarm inside one obstacle-free box")
+    return None
+
+
 def why_missing(mission: Mission, cell: Cell, formation: str) -> str | None:
     """Why the abstract state (cell, formation) is not in the DFTS; None if it is."""
     grid = mission.grid
@@ -250,12 +267,13 @@ def why_missing(mission: Mission, cell: Cell, formation: str) -> str | None:
             return (f"line {line}: only {', '.join(rule.formations)} may be used in "
                     f"'{rule.region}', which contains ({cell[0]},{cell[1]})")
     cx, cy = grid.center(cell)
-    for i, (ox, oy) in enumerate(mission.formation(formation).offsets, start=1):
-        p = (cx + ox, cy + oy)
+    paths = geo.state_paths([(cx + ox, cy + oy)
+                             for ox, oy in mission.formation(formation).offsets])
+    for i, (p, _) in enumerate(paths, start=1):
         reason = _blocked_reason(mission, p, p)
         if reason:
             return f"robot {i}'s disc at {_fmt(p)} {reason}"
-    return None
+    return _box_reason(mission, paths)
 
 
 def why_missing_edge(mission: Mission, src: State, dst: State) -> str | None:
@@ -273,22 +291,25 @@ def why_missing_edge(mission: Mission, src: State, dst: State) -> str | None:
         if abs(c0 - c1) + abs(r0 - r1) != 1:
             return "moves go to one of the 4 neighbouring cells only"
         a, b = grid.center((c0, r0)), grid.center((c1, r1))
-        for i, (ox, oy) in enumerate(mission.formation(f0).offsets, start=1):
-            p, q = (a[0] + ox, a[1] + oy), (b[0] + ox, b[1] + oy)
-            reason = _blocked_reason(mission, p, q)
-            if reason:
-                return f"robot {i}'s path from {_fmt(p)} to {_fmt(q)} {reason}"
-        return None
+        paths = [((a[0] + ox, a[1] + oy), (b[0] + ox, b[1] + oy))
+                 for ox, oy in mission.formation(f0).offsets]
+        return _paths_reason(mission, paths)
     if (c0, r0) != (c1, r1):
         return "a formation switch happens in place: moving and switching is two steps"
     cx, cy = grid.center((c0, r0))
     old, new = mission.formation(f0).offsets, mission.formation(f1).offsets
-    for i, ((ox, oy), (nx_, ny)) in enumerate(zip(old, new, strict=True), start=1):
-        p, q = (cx + ox, cy + oy), (cx + nx_, cy + ny)
+    paths = [((cx + ox, cy + oy), (cx + nx_, cy + ny))
+             for (ox, oy), (nx_, ny) in zip(old, new, strict=True)]
+    return _paths_reason(mission, paths)
+
+
+def _paths_reason(mission: Mission, paths: list[tuple[geo.Point, geo.Point]]) -> str | None:
+    """Why robots moving along `paths` leave free space, or None."""
+    for i, (p, q) in enumerate(paths, start=1):
         reason = _blocked_reason(mission, p, q)
         if reason:
             return f"robot {i}'s path from {_fmt(p)} to {_fmt(q)} {reason}"
-    return None
+    return _box_reason(mission, paths)
 
 
 def unusable_formations(mission: Mission) -> tuple[str, ...]:

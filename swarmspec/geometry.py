@@ -106,6 +106,32 @@ def stencil(paths: Iterable[tuple[Point, Point]], radius: float,
     return frozenset(cells)
 
 
+def paths_box(paths: Iterable[tuple[Point, Point]], radius: float) -> tuple[Point, Point]:
+    """Bounding box of every robot's disc along `paths` (it contains their capsules)."""
+    points = [p for path in paths for p in path]
+    xs, ys = [p[0] for p in points], [p[1] for p in points]
+    return (min(xs) - radius, min(ys) - radius), (max(xs) + radius, max(ys) + radius)
+
+
+def box_stencil(paths: Iterable[tuple[Point, Point]], radius: float,
+                cell_size: float) -> frozenset[Rel]:
+    """Relative cells whose interior meets the bounding box of the robots along `paths`.
+
+    This is the rule the DFTS uses: the refinement QP keeps every robot inside one
+    obstacle-free box per abstract move, so the whole bounding box must be free (a
+    superset of `stencil`, which only asks each robot's capsule to be free)."""
+    lo, hi = paths_box(paths, radius)
+    half = cell_size / 2
+    return frozenset(
+        (dc, dr)
+        for dc in range(math.floor((lo[0] + half) / cell_size) - 1,
+                        math.ceil((hi[0] - half) / cell_size) + 2)
+        for dr in range(math.floor((lo[1] + half) / cell_size) - 1,
+                        math.ceil((hi[1] - half) / cell_size) + 2)
+        if dc * cell_size - half < hi[0] - EPS and dc * cell_size + half > lo[0] + EPS
+        and dr * cell_size - half < hi[1] - EPS and dr * cell_size + half > lo[1] + EPS)
+
+
 def state_paths(offsets: Sequence[Point]) -> list[tuple[Point, Point]]:
     """A robot standing still at each offset (a degenerate capsule: a disc)."""
     return [(o, o) for o in offsets]

@@ -257,6 +257,8 @@ class QpParams:
             raise ValueError("halfplanes and ellipses must be >= 0")
         if self.local_pairs is not None and self.local_pairs < 1:
             raise ValueError("local_pairs must be >= 1")
+        if self.local_radius is not None and not self.local_radius > 0.0:
+            raise ValueError("local_radius must be > 0")
 
     @property
     def clf_gain(self) -> float:
@@ -403,7 +405,7 @@ def _solver_options(solver: str) -> dict:
     if solver == "qpoases":
         base.update({"printLevel": "none", "sparse": False})
     elif solver == "daqp":
-        base.update({"daqp": {"primal_tol": 1e-7}})
+        base.update({"daqp": {"primal_tol": 1e-9}})
     elif solver == "proxqp":
         base.update({"proxqp": {"eps_abs": 1e-9}})
     return base

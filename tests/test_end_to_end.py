@@ -1,0 +1,86 @@
+"""Every mission in specs/: compile through the CLI, run the module in isolation, simulate
+60 s with random admissible inputs, and let the monitor judge the run."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from swarmspec import monitor
+from swarmspec.cli import main
+from swarmspec.frontend import load
+from swarmspec.simulate import RandomEnvironment, load_module, simulate
+from test_codegen import run_isolated
+
+ROOT = Path(__file__).resolve().parent.parent
+SPECS = sorted((ROOT / "specs").glob("*.swarm"))
+
+
+def test_there_are_specs() -> None:
+    assert len(SPECS) >= 4
+
+
+@pytest.mark.parametrize("spec", SPECS, ids=lambda p: p.name)
+def test_spec_compiles_runs_isolated_and_passes_the_monitor(spec: Path, tmp_path: Path,
+                                                           capsys: pytest.CaptureFixture[str]
+                                                           ) -> None:
+    mission = load(spec).mission
+    assert mission is not None
+    out = tmp_path / f"{mission.name}.py"
+    assert main(["compile", str(spec), "-o", str(out)]) == 0
+    assert "wrote" in capsys.readouterr().out
+    module = load_module(out)
+    first = {name: values[0] for name, values in module.MISSION["inputs"].items()}
+    admissible = [dict(zip(module.PROGRAM.input_names, module.PROGRAM.valuations[v],
+                           strict=True)) for *_, v, _ in module.PROGRAM.initial]
+    inputs = first if first in admissible else admissible[0]
+    assert run_isolated(tmp_path, mission.name, inputs).startswith("ok")
+    for seed in (0, 1):
+        run = simulate(module, mission, RandomEnvironment(seed=seed), duration=60.0, dt=0.01)
+        report = monitor.check(mission, run)
+        assert report.ok, f"seed {seed}:\n{monitor.render_table(report)}"
+        assert run.qp_failures == 0
+        assert len(run.word) > 5
+
+
+def test_compile_twice_is_byte_identical(tmp_path: Path) -> None:
+    spec = ROOT / "specs" / "paper_case.swarm"
+    out = tmp_path / "m.py"
+    assert main(["compile", str(spec), "-o", str(out), "--name", "m"]) == 0
+    first = out.read_bytes()
+    out.unlink()
+    assert main(["compile", str(spec), "-o", str(out), "--name", "m"]) == 0
+    assert out.read_bytes() == first
+    assert main(["compile", str(spec), "-o", str(tmp_path / "m.json"), "--format", "json"]) == 0
+
+
+def test_unrealizable_mission_writes_nothing(tmp_path: Path,
+                                             capsys: pytest.CaptureFixture[str]) -> None:
+    for spec in sorted((ROOT / "specs" / "unrealizable").glob("*.swarm")):
+        out = tmp_path / f"{spec.stem}.py"
+        assert main(["compile", str(spec), "-o", str(out)]) == 1
+        assert not out.exists()
+        err = capsys.readouterr().err
+        assert "unrealizable" in err and "guarantee" in err, err
+
+
+def test_bad_module_name_is_refused(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    spec = ROOT / "specs" / "paper_case.swarm"
+    assert main(["compile", str(spec), "-o", str(tmp_path / "x.py"), "--name", "class"]) == 2
+    assert "keyword" in capsys.readouterr().err
+
+
+def test_simulate_command_writes_the_run(tmp_path: Path,
+                                         capsys: pytest.CaptureFixture[str]) -> None:
+    spec = ROOT / "specs" / "paper_case.swarm"
+    scenario = ROOT / "specs" / "scenarios" / "paper_case.json"
+    out = tmp_path / "run"
+    code = main(["simulate", str(spec), "--inputs", str(scenario), "--duration", "30",
+                 "--out", str(out), "--plot"])
+    assert code == 0, capsys.readouterr()
+    for name in ("trajectory.npz", "trajectory.csv", "word.jsonl", "run.json", "report.json",
+                 "run.png", "strip.png", "abstract.png"):
+        assert (out / name).stat().st_size > 0, name
+    assert main(["monitor", str(out)]) == 0
+    assert "the run satisfies the mission" in capsys.readouterr().out
