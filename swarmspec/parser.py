@@ -278,8 +278,8 @@ _LABELS: tuple[tuple[str, str | None, tuple[str, ...]], ...] = (
     ("where the swarm starts: a region name or a cell (c, r)", _START_HELP, ("start\n",)),
     ("a formation name", _START_HELP, ("start home\n", "start (0,0)\n")),
     ("a formation name", _ONLY_HELP, ("only\n", "only a,\n")),
-    ("',' and another formation, or 'in' and a region", _ONLY_HELP, ("only a\n",)),
-    ("a region name", _ONLY_HELP, ("only a in\n",)),
+    ("',' and another formation, or 'in' and a region", _ONLY_HELP, ("only a\n", "only a, b\n")),
+    ("a region name", _ONLY_HELP, ("only a in\n", "only a, b in\n")),
     ("the formation's name", _FORMATION_HELP, ("formation\n",)),
     ("'=' and the offsets", _FORMATION_HELP, ("formation f\n",)),
     ("an offset (x, y)", _FORMATION_HELP, ("formation f =\n",)),
@@ -520,7 +520,7 @@ def _known_mistake(token: Token, expected: set[str], text: str,
     if value in {"&&", "||"} or doubled:
         op = value[0]
         return f"write a single '{op}' (or '{'and' if op == '&' else 'or'}')"
-    if token.type == "NAME" and expected == {"_NL"}:
+    if expected == {"_NL"} and value in _STATEMENT_KEYWORDS:
         return "one statement per line: start a new line before this"
     return None
 
