@@ -225,7 +225,6 @@ def render_module(mission: Mission, strategy: Strategy, *, module_name: str, sou
         "input_domains": tuple(i.domain for i in mission.inputs),
         "tables": t,
         "start_formation": mission.formation_names.index(mission.start.formation),
-        "qp": qp_params(mission),
         "nodes": len(t.outputs),
     }
     return _environment().get_template("controller.py.j2").render(**context)

@@ -1069,20 +1069,7 @@ PROGRAM = Program(
     successors=SUCCESSORS,
     initial=INITIAL,
     start_formation=1,
-    qp={
-        "robots": 3,
-        "max_speed": 5.0,
-        "separation": 0.3,
-        "radius": 0.05,
-        "settle_time": 4.0,
-        "mu": 1.5,
-        "goal_tolerance": 0.15,
-        "formation_tolerance": 0.05,
-        "slack_weight": 10.0,
-        "polygon_sides": 16,
-        "max_barrier_rate": 20.0,
-        "solver": "daqp",
-    },
+    qp=MISSION["params"],
 )
 
 
