@@ -725,6 +725,20 @@ class _Builder(Transformer[Token, sx.File]):
         return fm.Const(False, c[0].span)
 
 
+_GLYPH_CHAR = re.compile(r"\S")
+
+
+def _glyph_columns(text: str) -> tuple[int, ...]:
+    """1-based columns of the glyphs of one map row (fast for the usual layouts)."""
+    body = text.strip()
+    first = len(text) - len(text.lstrip()) + 1
+    if body and " " not in body and "\t" not in body and body.isprintable():
+        return tuple(range(first, first + len(body)))            # packed: `..#G`
+    if body and body[1::2].strip(" ") == "" and " " not in body[0::2] and body.isprintable():
+        return tuple(range(first, first + len(body), 2))         # spaced: `. . # G`
+    return tuple(m.start() + 1 for m in _GLYPH_CHAR.finditer(text))
+
+
 def _map_rows(file: str, token: Token) -> sx.MapStmt:
     """Split a MAP_BLOCK token into rows of glyphs with exact positions."""
     lines = str(token).split("\n")
@@ -732,9 +746,9 @@ def _map_rows(file: str, token: Token) -> sx.MapStmt:
     rows: list[sx.MapRow] = []
     for k, text in enumerate(lines[1:-1], start=1):
         line = first_line + k
-        columns = tuple(col + 1 for col, ch in enumerate(text) if not ch.isspace())
+        columns = _glyph_columns(text)
         if columns:
-            glyphs = "".join(text[col - 1] for col in columns)
+            glyphs = "".join(text.split())
             span = Span(file, line, columns[0], line, columns[-1] + 1)
             rows.append(sx.MapRow(glyphs, columns, span))
     return sx.MapStmt(tuple(rows), _token_span(file, token))

@@ -10,6 +10,7 @@ from __future__ import annotations
 import difflib
 import hashlib
 import math
+import re
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, fields, replace
 from itertools import combinations
@@ -88,6 +89,9 @@ CONTROL_PARAMS = (
 
 BOOL_DOMAIN: tuple[bool, bool] = (False, True)
 
+_OBSTACLE = re.compile("#")
+_SPECIAL_GLYPH = re.compile(r"[^.#]")
+
 
 def _g(x: float) -> str:
     """A short number for messages, never '-0'."""
@@ -137,6 +141,7 @@ class _Resolver:
         self.map_stmt: sx.MapStmt | None = None
         self.entry_spans: dict[tuple[str, str], Span] = {}
         self.too_deep_reported = False
+        self.source_lines: list[str] | None = None
 
     # -- helpers -------------------------------------------------------------
     @property
@@ -283,7 +288,7 @@ class _Resolver:
             if len(row.glyphs) != columns:
                 self.report(error("E301", f"map row has {len(row.glyphs)} cells but the "
                                           f"workspace has {columns} columns", row.span))
-            obstacles.update((c, r) for c, g in enumerate(row.glyphs) if g == "#")
+            obstacles.update((m.start(), r) for m in _OBSTACLE.finditer(row.glyphs))
         return frozenset(obstacles)
 
     def legend_regions(self) -> None:
@@ -316,19 +321,27 @@ class _Resolver:
         if mp is None or self.grid is None:
             return
         used: set[str] = set()
+        unknown: dict[str, list[Span]] = {}  # glyph -> its first two places
+        count: dict[str, int] = {}
         for k, row in enumerate(mp.rows):
             r = len(mp.rows) - 1 - k
-            for c, g in enumerate(row.glyphs):
-                if g in ".#":
-                    continue
+            for m in _SPECIAL_GLYPH.finditer(row.glyphs):
+                c, g = m.start(), m.group()
                 used.add(g)
                 if g in region_of_glyph:
                     self.region_cells[region_of_glyph[g]].add((c, r))
                 elif g not in glyph_region:
-                    self.report(error("E303", f"glyph '{g}' is not in the legend",
-                                      row.glyph_span(c),
-                                      suggestion=f"add '{g} = REGION' to the legend, or use '.' "
-                                                 "for free space and '#' for an obstacle"))
+                    count[g] = count.get(g, 0) + 1
+                    if count[g] <= 2:
+                        unknown.setdefault(g, []).append(row.glyph_span(c))
+        for g, places in unknown.items():
+            notes = []
+            if len(places) > 1:
+                more = f" (it appears {count[g]:,} times)" if count[g] > 2 else ""
+                notes = [Note(f"'{g}' is also used here{more}", places[1])]
+            self.report(error("E303", f"glyph '{g}' is not in the legend", places[0], notes=notes,
+                              suggestion=f"add '{g} = REGION' to the legend, or use '.' "
+                                         "for free space and '#' for an obstacle"))
         for g, entry in glyph_region.items():
             if g not in used:
                 self.report(warning("W301", f"legend glyph '{g}' does not appear in the map",
@@ -724,7 +737,9 @@ class _Resolver:
 
     def text_of(self, span: Span) -> str:
         """The formula exactly as the user wrote it."""
-        lines = self.source_text.split("\n")[span.line - 1:span.end_line]
+        if self.source_lines is None:
+            self.source_lines = self.source_text.split("\n")
+        lines = self.source_lines[span.line - 1:span.end_line]
         lines[-1] = lines[-1][:span.end_column - 1]
         lines[0] = lines[0][span.column - 1:]
         return "\n".join(lines)

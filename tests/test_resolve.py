@@ -496,3 +496,24 @@ def test_language_reference_lists_every_parameter_and_default() -> None:
             assert all(f"`{choice}`" in rows[param.key][4] for choice in param.choices)
         else:
             assert float(default.strip("`")) == param.default, param.key
+
+
+def test_unknown_glyph_reported_once_with_a_count() -> None:
+    text = BASE.replace(". . . G", "Z Z . G").replace("H . . .", "H Z . .")
+    d = one(text, "E303")
+    assert (d.span.line, d.span.column) == (4, 3)
+    assert d.notes[0].message == "'Z' is also used here (it appears 3 times)"
+
+
+def test_a_million_cells_lint_quickly() -> None:
+    import time
+
+    rows = ["H" + " ." * 999] + ["." + " ." * 998 + " #"] * 998 + ["." + " ." * 998 + " G"]
+    text = ("mission big\nworkspace 1000 x 1000 cell 1\nmap\n" + "\n".join(rows) + "\nend\n"
+            "legend\n  H = home\n  G = goal\nend\nswarm\n  robots 3\nend\n"
+            "formation line = (-0.35, 0) (0, 0) (0.35, 0)\nstart home line\n"
+            "guarantee always eventually goal\n")
+    start = time.perf_counter()
+    m = mission(text)
+    assert len(m.grid.obstacles) == 998 and m.region("goal").cells == {(999, 0)}
+    assert time.perf_counter() - start < 5.0
