@@ -79,6 +79,8 @@ def analyse(source: SourceFile) -> FrontEndResult:
 
 
 def _analyse(source: SourceFile) -> FrontEndResult:
+    if source.text.startswith("\ufeff"):  # a UTF-8 byte-order mark is not part of the text
+        source = SourceFile(source.name, source.text[1:])
     if len(source.text) > MAX_FILE_BYTES:
         diag = error("E009", f"the text is {_size(len(source.text))}; the limit for a "
                              f"mission is {_size(MAX_FILE_BYTES)}",

@@ -517,3 +517,9 @@ def test_a_million_cells_lint_quickly() -> None:
     m = mission(text)
     assert len(m.grid.obstacles) == 998 and m.region("goal").cells == {(999, 0)}
     assert time.perf_counter() - start < 5.0
+
+
+def test_two_glyphs_one_region_and_a_byte_order_mark() -> None:
+    text = "\ufeff" + BASE.replace("  G = goal\n", "  G = goal\n  K = goal\n").replace(
+        "H . . .", "H . . K")
+    assert mission(text).region("goal").cells == {(3, 2), (3, 0)}
