@@ -9,12 +9,15 @@ docs/diagnostics.md) with `pytest tests/test_diagnostics.py --update-goldens`
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
 import re
 from pathlib import Path
 
 import pytest
 
+from swarmspec.cli import main
 from swarmspec.diagnostics import (
     CODES,
     Diagnostic,
@@ -167,6 +170,14 @@ def test_golden(name: str, repo_root: Path, update_goldens: bool) -> None:
 BEGIN, END = "<!-- BEGIN GENERATED: codes -->", "<!-- END GENERATED: codes -->"
 
 
+def cli_output(path: str) -> str:
+    """What `swarmspec lint PATH` prints (standard error, then standard output)."""
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        main(["lint", path])
+    return err.getvalue() + out.getvalue()
+
+
 def generated_docs() -> str:
     parts = [BEGIN, ""]
     by_code: dict[str, list[str]] = {}
@@ -178,7 +189,7 @@ def generated_docs() -> str:
         for name in by_code.get(code, []):
             path = f"tests/golden/diagnostics/{name}"
             parts += [f"Example: `{path}`", "", "```text", f"$ swarmspec lint {path}",
-                      rendered(name).rstrip("\n"), "```", ""]
+                      cli_output(path).rstrip("\n"), "```", ""]
         if code == "E009":
             text = "#" * (MAX_FILE_BYTES + 1)
             result = load_text(text, "<text>")
