@@ -115,7 +115,7 @@ def test_fixed_time_convergence(settle_time: float) -> None:
         offsets = FORMATIONS[k % 3]
         run = simulate(qp, x0, waypoint, offsets, 1.05 * settle_time)
         assert run.failures == 0, run.statuses[:3]
-        assert run.max_speed <= SPEED * (1 + 1e-12)
+        assert run.max_speed <= SPEED
         assert run.min_distance >= SEPARATION - 1e-3
         if run.delta1_max <= 0.0:
             guaranteed += 1
@@ -168,7 +168,7 @@ def test_swaps_stay_safe() -> None:
         x0 = x0 + rng.normal(0.0, 0.01, x0.shape)
         run = simulate(qp, x0, waypoint, target, 3.0, box=box)
         assert run.min_distance >= SEPARATION - 1e-3
-        assert run.max_speed <= SPEED * (1 + 1e-12)
+        assert run.max_speed <= SPEED
         if box is not None:
             xs = np.array(run.states)
             assert np.all(xs[..., 0] >= box[0] - 1e-9) and np.all(xs[..., 0] <= box[2] + 1e-9)
