@@ -203,6 +203,7 @@ def summary(diagnostics: Sequence[Diagnostic]) -> str:
 
 CODES: dict[str, str] = {
     # E0xx: the text cannot be parsed
+    "E000": "internal error: a bug in swarmspec (never expected; please report it)",
     "E001": "syntax error: an unexpected word, symbol or character",
     # (E002 is not used.)
     "E003": "a block (map, legend, swarm, control) is not closed by 'end'",

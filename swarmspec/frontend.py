@@ -76,6 +76,11 @@ def analyse(source: SourceFile) -> FrontEndResult:
                      Span.point(source.name, 1, 1),
                      suggestion="split deep formulas and long define chains into smaller ones")
         return FrontEndResult(source, None, (diag,))
+    except Exception as exc:  # noqa: BLE001 (a bug must not become a traceback for the user)
+        diag = error("E000", f"internal error in the front end: {type(exc).__name__}: {exc}",
+                     Span.point(source.name, 1, 1),
+                     suggestion="this is a bug in swarmspec: please report it with the file")
+        return FrontEndResult(source, None, (diag,))
 
 
 def _analyse(source: SourceFile) -> FrontEndResult:

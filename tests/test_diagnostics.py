@@ -40,7 +40,8 @@ ROOT = Path(__file__).resolve().parent.parent
 GOLDEN = ROOT / "tests" / "golden" / "diagnostics"
 DOCS = ROOT / "docs" / "diagnostics.md"
 GOLDEN_FILES = sorted(p.name for p in GOLDEN.glob("*.swarm"))
-NOT_FROM_A_FILE = {"E009"}  # a file that large is refused before it is read (exit code 2)
+# E009: a file that large is refused before it is read (exit code 2); E000: a bug.
+NOT_FROM_A_FILE = {"E000", "E009"}
 
 
 # --- rendering ----------------------------------------------------------------------------
@@ -190,6 +191,9 @@ def generated_docs() -> str:
             path = f"tests/golden/diagnostics/{name}"
             parts += [f"Example: `{path}`", "", "```text", f"$ swarmspec lint {path}",
                       cli_output(path).rstrip("\n"), "```", ""]
+        if code == "E000":
+            parts += ["Reported instead of a traceback if the front end itself fails; the "
+                      "fuzz tests check that no input produces it.", ""]
         if code == "E009":
             text = "#" * (MAX_FILE_BYTES + 1)
             result = load_text(text, "<text>")

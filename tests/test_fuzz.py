@@ -52,6 +52,7 @@ def check(text: str, result: FrontEndResult, name: str) -> None:
     for d in result.diagnostics:
         assert isinstance(d, Diagnostic)
         assert d.code[0] in "EWI" and len(d.code) == 4
+        assert d.code != "E000", d.message  # an internal error: a bug
         check_span(d.span, lines, name)
         for note in d.notes:
             if note.span is not None:

@@ -163,3 +163,16 @@ def test_json_clean_file_prints_nothing(tmp_path: Path,
                                         capsys: pytest.CaptureFixture[str]) -> None:
     code, out, _ = run(capsys, "--format", "json", write(tmp_path, "good.swarm", GOOD))
     assert code == 0 and out == ""
+
+
+def test_internal_error_is_a_diagnostic_not_a_traceback(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str],
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    import swarmspec.frontend
+
+    def broken(*args: object) -> object:
+        raise ValueError("boom")
+
+    monkeypatch.setattr(swarmspec.frontend, "resolve", broken)
+    code, _, err = run(capsys, write(tmp_path, "good.swarm", GOOD))
+    assert code == 1 and "error[E000]: internal error in the front end: ValueError: boom" in err
