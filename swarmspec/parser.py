@@ -10,6 +10,7 @@ from __future__ import annotations
 import difflib
 import functools
 import re
+import threading
 from collections.abc import Iterator
 from dataclasses import dataclass
 from importlib import resources
@@ -62,11 +63,11 @@ class _KeywordBoundary:
     always_accept: tuple[str, ...] = ()
 
     def __init__(self) -> None:
-        self.text = ""
+        self.local = threading.local()  # the text being parsed, per thread
         self.keywords: frozenset[str] = frozenset()
 
     def process(self, stream: Iterator[Token]) -> Iterator[Token]:
-        text = self.text
+        text: str = getattr(self.local, "text", "")
         for token in stream:
             end = token.end_pos
             if (token.type in self.keywords and end is not None and end < len(text)
@@ -93,7 +94,7 @@ def _lark() -> Lark:
 
 
 def _parse_text(text: str) -> Tree[Token]:
-    _BOUNDARY.text = text
+    _BOUNDARY.local.text = text
     return _lark().parse(text)
 
 
