@@ -84,7 +84,7 @@ CONTROL_PARAMS = (
     Param("polygon_sides", Control.polygon_sides, "integer", 3, exclusive=False),
     Param("max_barrier_rate", Control.max_barrier_rate),
     Param("solver", Control.solver, "name",
-          choices=("daqp", "qpoases", "qrqp", "osqp", "proxqp", "highs")),
+          choices=("daqp", "qpoases", "proxqp")),
 )
 
 BOOL_DOMAIN: tuple[bool, bool] = (False, True)

@@ -415,3 +415,12 @@ def test_qp_module_is_self_contained() -> None:
     embedded = namespace["FormationQp"](namespace["QpParams"](robots=3, max_speed=5.0,
                                                               separation=0.2))
     assert embedded.solve(HORIZON, (1.0, 0.0), HORIZON).ok
+
+
+def test_the_language_offers_exactly_the_qp_solvers() -> None:
+    from swarmspec.refine.qp import QP_SOLVERS
+    from swarmspec.resolve import CONTROL_PARAMS
+
+    solver = next(p for p in CONTROL_PARAMS if p.key == "solver")
+    assert set(solver.choices) == set(QP_SOLVERS)
+    assert solver.default == qpmod.DEFAULT_QP_SOLVER
