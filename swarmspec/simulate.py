@@ -13,7 +13,7 @@ import json
 import random
 import sys
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
 from typing import Protocol
@@ -172,7 +172,7 @@ def simulate(module: ModuleType, mission: Mission, environment: Environment, *,
     valuation_of = {v: k for k, v in enumerate(program.valuations)}
     (cell, formation) = ctl.target
     letters = _Letters(mission)
-    word = [letters.make(0, inputs, cell, formation, 0.0)]
+    chosen = [(dict(inputs), cell, formation, 0.0)]
     reached_at: list[float | None] = [None]
     for k in range(steps):
         t = k * dt
@@ -184,7 +184,7 @@ def simulate(module: ModuleType, mission: Mission, environment: Environment, *,
         u = ctl.step(x, inputs)
         if ctl.stats["abstract_steps"] != before:
             (cell, formation) = ctl.target
-            word.append(letters.make(len(word), inputs, cell, formation, t))
+            chosen.append((dict(inputs), cell, formation, t))
             reached_at.append(None)
         positions[k] = x
         velocities[k] = u
@@ -194,14 +194,14 @@ def simulate(module: ModuleType, mission: Mission, environment: Environment, *,
         x = x + dt * u
         if progress is not None and k % 100 == 0:
             progress(t)
-    final = tuple(replace(letter, time_reached=reached)
-                  for letter, reached in zip(word, reached_at, strict=True))
+    word = tuple(letters.make(k, *step, reached)
+                 for k, (step, reached) in enumerate(zip(chosen, reached_at, strict=True)))
     return Run(
         mission_file=mission.file, source_sha256=mission.source_sha256, dt=dt,
         formation_names=tuple(program.formation_names), input_names=tuple(program.input_names),
         valuations=tuple(tuple(v) for v in program.valuations), times=times,
         positions=positions, velocities=velocities, target_cells=target_cells,
-        target_formations=target_formations, valuation_index=valuation_index, word=final,
+        target_formations=target_formations, valuation_index=valuation_index, word=word,
         qp_solves=ctl.stats["qp_solves"], qp_failures=ctl.stats["qp_failures"],
         assumption_violations=ctl.stats["assumption_violations"])
 
@@ -214,9 +214,9 @@ class _Letters:
         self.props: dict[tuple[object, ...], tuple[str, ...]] = {}
 
     def make(self, step: int, inputs: Inputs, cell: tuple[int, int], formation: str,
-             time: float) -> Letter:
+             time: float, reached: float | None) -> Letter:
         cell = (int(cell[0]), int(cell[1]))
         key = (cell, formation, *inputs.values())
         if key not in self.props:
             self.props[key] = propositions(self.mission, cell, formation, inputs)
-        return Letter(step, dict(inputs), cell, formation, time, None, self.props[key])
+        return Letter(step, inputs, cell, formation, time, reached, self.props[key])
