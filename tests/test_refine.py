@@ -2,6 +2,7 @@
 
 import ast
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -19,9 +20,9 @@ from swarmspec.refine.qp import (
     disc_obstacle,
     ellipse_region,
     formation_pairs,
-    free_box,
     reached,
 )
+from swarmspec.runtime import grow_box
 
 QP_FILE = Path(qpmod.__file__)
 DT = 0.01
@@ -132,6 +133,20 @@ def test_fixed_time_bound_is_not_vacuous() -> None:
     assert 0.5 < run.reached_at <= 4.2
 
 
+def cells_box(is_free: Callable[[tuple[int, int]], bool], a: tuple[int, int],
+              b: tuple[int, int], size: float, columns: int, rows: int, radius: float,
+              grow: float = 1.0) -> tuple[float, float, float, float]:
+    """Box for robot centres over cells a and b, grown by up to `grow` cells into free space
+    (the construction the controller uses, `swarmspec.runtime.grow_box`)."""
+    def free(cell: tuple[int, int]) -> bool:
+        return 0 <= cell[0] < columns and 0 <= cell[1] < rows and is_free(cell)
+
+    box = (min(a[0], b[0]) * size, min(a[1], b[1]) * size,
+           (max(a[0], b[0]) + 1) * size, (max(a[1], b[1]) + 1) * size)
+    x0, y0, x1, y1 = grow_box(free, box, size, grow * size)
+    return (x0 + radius, y0 + radius, x1 - radius, y1 - radius)
+
+
 def test_grid_moves_reach_and_stay_in_box() -> None:
     """Every formation switch with a stay or a 4-neighbour move of a 1 m grid, from the exact
     centre + offsets (the start of an abstract step), in the move's obstacle-free box."""
@@ -140,7 +155,7 @@ def test_grid_moves_reach_and_stay_in_box() -> None:
         for target in FORMATIONS:
             for move in ((0, 0), (1, 0), (0, 1), (-1, 0), (0, -1)):
                 to = (2 + move[0], 2 + move[1])
-                box = free_box(lambda c: True, (2, 2), to, 1.0, 5, 5, RADIUS, grow=0)
+                box = cells_box(lambda c: True, (2, 2), to, 1.0, 5, 5, RADIUS, grow=0)
                 x0 = np.array([2.5, 2.5]) + source
                 run = simulate(qp, x0, np.array([to[0] + 0.5, to[1] + 0.5]), target, 4.2,
                                box=box)
@@ -207,7 +222,7 @@ def test_obstacle_cells_never_entered() -> None:
     qp = FormationQp(params())
     x = np.array([0.5, 2.5]) + VERTICAL
     for (a, _), (b, offsets) in zip(path, path[1:], strict=False):
-        box = free_box(is_free, a, b, 1.0, 5, 5, RADIUS)
+        box = cells_box(is_free, a, b, 1.0, 5, 5, RADIUS)
         run = simulate(qp, x, np.array([b[0] + 0.5, b[1] + 0.5]), offsets, 4.0, box=box)
         assert run.failures == 0 and run.reached_at is not None
         for s in run.states:
@@ -339,23 +354,21 @@ def test_reached() -> None:
     assert not reached(y, (1.0, 1.0), HORIZON, 0.15, 0.05)
 
 
-def test_free_box() -> None:
+def test_grown_box() -> None:
     obstacles = {(1, 1), (3, 3)}
 
     def is_free(cell: tuple[int, int]) -> bool:
         return cell not in obstacles
 
     # corridor cell: neighbours above/below blocked on part of the strip -> no growth there
-    assert free_box(is_free, (1, 2), (2, 2), 1.0, 5, 5, 0.0, grow=0) == (1.0, 2.0, 3.0, 3.0)
-    box = free_box(is_free, (1, 2), (2, 2), 1.0, 5, 5, 0.05)
+    assert cells_box(is_free, (1, 2), (2, 2), 1.0, 5, 5, 0.0, grow=0) == (1.0, 2.0, 3.0, 3.0)
+    box = cells_box(is_free, (1, 2), (2, 2), 1.0, 5, 5, 0.05)
     assert box == pytest.approx((0.05, 2.05, 3.95, 2.95))  # grows left and right only
     # open corner: grows into the free strips, stays inside the workspace
-    assert free_box(is_free, (0, 4), (0, 4), 1.0, 5, 5, 0.05) == pytest.approx(
+    assert cells_box(is_free, (0, 4), (0, 4), 1.0, 5, 5, 0.05) == pytest.approx(
         (0.05, 3.05, 1.95, 4.95))
-    assert free_box(is_free, (4, 0), (4, 0), 2.0, 5, 5, 0.1, grow=2) == pytest.approx(
+    assert cells_box(is_free, (4, 0), (4, 0), 2.0, 5, 5, 0.1, grow=2) == pytest.approx(
         (4.1, 0.1, 9.9, 5.9))
-    with pytest.raises(ValueError):
-        free_box(is_free, (0, 0), (1, 1), 1.0, 5, 5, 0.05)  # diagonal over a blocked cell
     assert box_halfplanes((0, 1, 2, 3)) == [(1.0, 0.0, 0), (0.0, 1.0, 1), (-1.0, 0.0, -2),
                                             (0.0, -1.0, -3)]
 

@@ -27,7 +27,7 @@ import contextlib
 import math
 import os
 import sys
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -181,41 +181,6 @@ def reached(positions: np.ndarray, waypoint: Sequence[float], offsets: np.ndarra
     e = x - f
     d = e[:, None, :] - e[None, :, :]
     return bool(np.all(np.hypot(d[..., 0], d[..., 1]) <= formation_tolerance))
-
-
-def free_box(cells_free_fn: Callable[[tuple[int, int]], bool], cell_from: tuple[int, int],
-             cell_to: tuple[int, int], cell_size: float, columns: int, rows: int,
-             radius: float, grow: int = 1) -> tuple[float, float, float, float]:
-    """Obstacle-free box (xmin, ymin, xmax, ymax) for robot centres during the move
-    cell_from -> cell_to.
-
-    Cells are (column, row) with (0, 0) lower left.  The box starts as the bounding box of the
-    two cells (every cell in it must be free; true for a stay or a 4-neighbour move between free
-    cells), then each side is pushed out by one cell, up to ``grow`` times, while the whole strip
-    of cells beyond that side is inside the grid and free.  Finally it is shrunk by ``radius``
-    so that a robot whose centre is in the box does not touch an obstacle cell or the wall.
-    Raises ValueError if the starting box contains a blocked cell.
-    """
-    c0, c1 = min(cell_from[0], cell_to[0]), max(cell_from[0], cell_to[0])
-    r0, r1 = min(cell_from[1], cell_to[1]), max(cell_from[1], cell_to[1])
-
-    def strip_free(cs: range, rs: range) -> bool:
-        return all(0 <= c < columns and 0 <= r < rows and cells_free_fn((c, r))
-                   for c in cs for r in rs)
-
-    if not strip_free(range(c0, c1 + 1), range(r0, r1 + 1)):
-        raise ValueError(f"box of cells {cell_from} and {cell_to} is not obstacle-free")
-    for _ in range(max(0, grow)):
-        if strip_free(range(c0 - 1, c0), range(r0, r1 + 1)):
-            c0 -= 1
-        if strip_free(range(c1 + 1, c1 + 2), range(r0, r1 + 1)):
-            c1 += 1
-        if strip_free(range(c0, c1 + 1), range(r0 - 1, r0)):
-            r0 -= 1
-        if strip_free(range(c0, c1 + 1), range(r1 + 1, r1 + 2)):
-            r1 += 1
-    return (c0 * cell_size + radius, r0 * cell_size + radius,
-            (c1 + 1) * cell_size - radius, (r1 + 1) * cell_size - radius)
 
 
 def box_halfplanes(box: Sequence[float]) -> list[tuple[float, float, float]]:
