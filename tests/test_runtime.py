@@ -8,8 +8,10 @@ from types import ModuleType
 import numpy as np
 import pytest
 
-from swarmspec import codegen
+from swarmspec import codegen, dfts
 from swarmspec.frontend import load, load_text
+from swarmspec.mission import Mission
+from swarmspec.runtime import Program, move_box
 from swarmspec.simulate import load_module
 from swarmspec.synth import synthesize
 
@@ -185,3 +187,39 @@ def test_enum_inputs_and_other_solvers(tmp_path: Path) -> None:
         assert ctl.stats["abstract_steps"] >= 1, solver
     with pytest.raises(ValueError, match="'mode' must be one of 'idle', 'scan'"):
         ctl.step(x, {"battery": True, "mode": "dance"})
+
+
+def program_for(m: Mission) -> Program:
+    """A runtime Program with the mission's map and formations (no strategy needed)."""
+    return Program(name=m.name, columns=m.grid.columns, rows=m.grid.rows,
+                   cell_size=m.grid.cell_size, obstacles=m.grid.obstacles,
+                   formation_names=m.formation_names,
+                   formation_offsets=tuple(f.offsets for f in m.formations),
+                   input_names=(), input_domains=(), valuations=((),), outputs=(),
+                   successors=(), initial=(), start_formation=0, qp={})
+
+
+@pytest.mark.parametrize("spec", sorted((ROOT / "specs").glob("*.swarm")), ids=lambda p: p.name)
+def test_every_abstract_move_fits_in_the_controllers_box(spec: Path) -> None:
+    """The DFTS and the controller agree: for every edge, the QP's box holds both nominal
+    configurations and no robot whose centre is in it can touch an obstacle or the wall."""
+    mission = load(spec).mission
+    assert mission is not None
+    program = program_for(mission)
+    radius, size = mission.swarm.radius, mission.grid.cell_size
+    graph = dfts.build(mission).to_networkx()
+    assert graph.number_of_edges() > 0
+    for a, b in graph.edges:
+        x0, y0, x1, y1 = move_box(program, a, b, radius)
+        for cell, formation in (a, b):
+            points = np.asarray(mission.grid.center(cell)) + \
+                np.asarray(mission.formation(formation).offsets)
+            assert np.all(points >= (x0 - 1e-9, y0 - 1e-9)), (a, b)
+            assert np.all(points <= (x1 + 1e-9, y1 + 1e-9)), (a, b)
+        lo, hi = (x0 - radius, y0 - radius), (x1 + radius, y1 + radius)
+        assert lo[0] >= -1e-9 and lo[1] >= -1e-9
+        assert hi[0] <= mission.grid.width + 1e-9 and hi[1] <= mission.grid.height + 1e-9
+        for c, r in mission.grid.obstacles:
+            overlap_x = min(hi[0], (c + 1) * size) - max(lo[0], c * size)
+            overlap_y = min(hi[1], (r + 1) * size) - max(lo[1], r * size)
+            assert overlap_x <= 1e-9 or overlap_y <= 1e-9, (a, b, (c, r))
