@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import pytest
 
 from swarmspec import formula as fm
@@ -53,6 +55,10 @@ def one(text: str, code: str) -> Diagnostic:
     found = [d for d in diagnostics(text) if d.code == code]
     assert len(found) == 1, [(d.code, d.message) for d in diagnostics(text)]
     return found[0]
+
+
+# A solver other than the default (the list belongs to the QP back end and may change).
+SOLVER = next(p for p in CONTROL_PARAMS if p.key == "solver").choices[-1]
 
 
 def add(*lines: str) -> str:
@@ -113,11 +119,11 @@ def test_swarm_and_control_keys() -> None:
     m = mission(BASE.replace("  robots 3\n", "  robots 3\n  radius 0.1\n  separation 0.3\n"
                                              "  max_speed 2\n  dynamics single_integrator\n")
                 + "control\n  settle_time 3\n  mu 2\n  goal_tolerance 0.2\n"
-                  "  formation_tolerance 0.04\n  slack_weight 5\n  solver osqp\nend\n")
+                  f"  formation_tolerance 0.04\n  slack_weight 5\n  solver {SOLVER}\nend\n")
     assert (m.swarm.radius, m.swarm.separation, m.swarm.max_speed) == (0.1, 0.3, 2.0)
     c = m.control
     assert (c.settle_time, c.mu, c.goal_tolerance, c.formation_tolerance, c.slack_weight,
-            c.solver) == (3.0, 2.0, 0.2, 0.04, 5.0, "osqp")
+            c.solver) == (3.0, 2.0, 0.2, 0.04, 5.0, SOLVER)
 
 
 def test_inputs() -> None:
@@ -493,7 +499,8 @@ def test_language_reference_lists_every_parameter_and_default() -> None:
             assert "required" in default
         elif isinstance(param.default, str):
             assert default == f"`{param.default}`"
-            assert all(f"`{choice}`" in rows[param.key][4] for choice in param.choices)
+            listed = set(re.findall(r"`([^`]+)`", rows[param.key][4]))
+            assert listed == set(param.choices), param.key
         else:
             assert float(default.strip("`")) == param.default, param.key
 
