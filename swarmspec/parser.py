@@ -445,7 +445,7 @@ def _open_parens(line: str, end_column: int) -> list[int]:
 
 def _unexpected_token(exc: UnexpectedToken, text: str, file: str) -> Diagnostic:
     token = exc.token
-    expected = set(exc.accepts or exc.expected) if exc.accepts else set(exc.expected)
+    expected = set(exc.accepts or exc.expected)
     if token.type == "$END":
         line = max(text.rstrip("\n").count("\n") + 1, 1)
         span = Span.point(file, line, len(_line_text(text, line)) + 1)
