@@ -268,6 +268,7 @@ CODES: dict[str, str] = {
     "E609": "an initial assumption that constrains the swarm",
     # W7xx / I7xx: lint
     "W701": "a region that is declared but never used",
+    "W702": "a formation that fits in no free cell of the map",
     "W703": "a region that lies entirely on obstacles",
     "W704": "a define that is never used",
     "W705": "a region with no cells",
