@@ -56,7 +56,19 @@ def cmd_lint(args: argparse.Namespace) -> int:
             worst = max(worst, outcome)
         elif args.format == "text":
             print(f"{path}: ok ({summary(outcome.diagnostics)})")
+            if args.verbose:
+                _print_classes(outcome)
     return worst
+
+
+def _print_classes(outcome: FrontEndResult) -> None:
+    """Which GR(1) class each assumption and guarantee was put in."""
+    mission = outcome.mission
+    assert mission is not None
+    for role, clauses in (("assume", mission.assumptions), ("guarantee", mission.guarantees)):
+        for clause in clauses:
+            text = " ".join(clause.text.split())
+            print(f"  line {clause.span.line}: {role} ({clause.kind.value}): {text}")
 
 
 def _check_report(path: str, res: Any) -> dict[str, Any]:
@@ -253,6 +265,9 @@ def build_parser() -> argparse.ArgumentParser:
     lint.add_argument("files", nargs="+", metavar="FILE")
     lint.add_argument("--format", choices=("text", "json"), default="text",
                       help="text (default, with source excerpts) or json (one object per line)")
+    lint.add_argument("-v", "--verbose", action="store_true",
+                      help="also say which GR(1) class (init, safety, liveness) each assume "
+                           "and guarantee is")
 
     demo = add("demo", cmd_demo, "run the whole pipeline on a mission: lint, check, compile, "
                "simulate, monitor, figures", "example:\n  swarmspec demo specs/paper_case.swarm\n")

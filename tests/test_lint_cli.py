@@ -176,3 +176,11 @@ def test_internal_error_is_a_diagnostic_not_a_traceback(
     monkeypatch.setattr(swarmspec.frontend, "resolve", broken)
     code, _, err = run(capsys, write(tmp_path, "good.swarm", GOOD))
     assert code == 1 and "error[E000]: internal error in the front end: ValueError: boom" in err
+
+
+def test_verbose_lint_says_which_gr1_class_each_clause_is(
+        repo_root: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["lint", "-v", "specs/paper_case.swarm"]) == 0
+    out = capsys.readouterr().out
+    assert "line 39: assume (safety): always (!battery & home -> next battery)" in out
+    assert "line 43: guarantee (liveness): always eventually (goal & triangle)" in out
