@@ -72,6 +72,8 @@ def random_mission_text(seed: int) -> str:
     state_atoms = regions + forms
     start_form = rng.choice(forms)
     start = f"start home {start_form}"
+    if "zone" in regions and rng.random() < 0.3:
+        start = f"start zone {start_form}"  # every cell of the zone must be winning
     clauses = []
     next_inputs = [a for a in input_atoms]
     for _ in range(rng.randint(0, 2)):
@@ -88,7 +90,8 @@ def random_mission_text(seed: int) -> str:
         q = _state_formula(rng, state_atoms, [], 1)
         clauses.append(f"guarantee always ({p} -> next {q})")
     for _ in range(rng.randint(1, 3)):
-        clauses.append(f"guarantee always eventually {_state_formula(rng, state_atoms, input_atoms)}")
+        goal = _state_formula(rng, state_atoms, input_atoms)
+        clauses.append(f"guarantee always eventually {goal}")
     if rng.random() < 0.15:
         clauses.append(f"guarantee {_state_formula(rng, state_atoms, input_atoms, 1)}")
     if rng.random() < 0.15 and input_atoms:

@@ -169,3 +169,28 @@ def test_without_environment_liveness_the_gate_may_stay_shut():
     assert res.explanation.kind == "liveness"
     assert [c.text for c in res.explanation.core] == ["always (next gate -> next open)",
                                                       "always eventually goal"]
+
+
+def test_verifier_catches_broken_strategies():
+    m = _mission("specs/paper_case.swarm")
+    s = synth.synthesize(m).strategy
+    # a teleport: node 0 jumps to a node far away
+    far = next(n for n in range(s.size) if s.outputs[n][0] == (3, 3)
+               and s.node_valuation[n] == 1)
+    rows = list(s.successors)
+    rows[0] = (rows[0][0], far)
+    broken = dataclasses.replace(s, successors=tuple(rows))
+    assert any("not a DFTS edge" in p for p in verify(m, broken))
+    # a lazy strategy: everything stays where it is (valuation-matched copies)
+    lazy_rows = []
+    for n in range(s.size):
+        same = {s.node_valuation[k]: k for k in range(s.size) if s.outputs[k] == s.outputs[n]}
+        lazy_rows.append(tuple(same.get(v, s.successors[n][v]) if s.successors[n][v] != -1
+                               else -1 for v in range(len(s.valuations))))
+    lazy = dataclasses.replace(s, successors=tuple(lazy_rows))
+    assert any("never visits" in p for p in verify(m, lazy))
+    # a missing answer to an admissible input
+    rows = list(s.successors)
+    rows[0] = (-1, rows[0][1])
+    assert any("no successor for admissible" in p
+               for p in verify(m, dataclasses.replace(s, successors=tuple(rows))))
