@@ -393,8 +393,12 @@ def explain(mission: Mission, eg: ExplicitGame, starts: list[tuple[Cell, int, in
         if not _explicit_verdict(mission, eg, starts, trial)[0]:
             core = trial
     eg.select_guarantees(all_g)
+    z, _ = eg.solve()
+    lost = sum(1 for _, _, p in starts if not z[p])
     clauses = tuple(mission.guarantees[i] for i in core)
     where = _start_text(mission, eg, *losing) if losing else "the start"
+    if lost == len(starts) and lost > 1:
+        where = f"every start ({lost} start states and input valuations, e.g. {where})"
     if kind == "safety":
         msg = (f"the environment can force a safety violation from {where}: the safety "
                "guarantees cannot all be kept")
