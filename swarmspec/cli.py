@@ -327,7 +327,8 @@ def build_parser() -> argparse.ArgumentParser:
                             "or tulip (the reference tool, slow)")
     check.add_argument("--format", choices=("text", "json"), default="text")
 
-    graph = add("graph", cmd_graph, "print the transition system or the strategy as DOT or JSON",
+    graph = add("graph", cmd_graph, "print the transition system or the strategy (explicit "
+                "back end) as DOT or JSON",
                 "examples:\n  swarmspec graph specs/paper_case.swarm --what dfts | dot -Tsvg\n"
                 "  swarmspec graph specs/paper_case.swarm --what strategy --format json\n")
     graph.add_argument("file", metavar="FILE")
