@@ -23,7 +23,7 @@ from swarmspec.mission import Mission
 from swarmspec.record import Letter, Run
 
 ROOT = Path(__file__).resolve().parent.parent
-PAPER = ROOT / "specs" / "paper_case.swarm"
+PAPER = ROOT / "specs" / "contract_example.swarm"  # the map these hand-made runs follow
 
 Step = tuple[tuple[int, int], str, dict[str, object]]
 

@@ -35,7 +35,7 @@ def mission(text=CORRIDOR):
 
 
 def test_paper_case_sizes():
-    m = load("specs/paper_case.swarm").mission
+    m = load("specs/contract_example.swarm").mission
     d = dfts.build(m)
     assert (d.num_states, d.num_edges) == (51, 257)
     assert not d.has_state((1, 0), "vertical")  # only horizon in corridor
@@ -63,13 +63,13 @@ def test_why_missing_names_robot_and_cell():
 
 
 def test_why_missing_only_rule():
-    m = load("specs/paper_case.swarm").mission
+    m = load("specs/contract_example.swarm").mission
     assert dfts.why_missing(m, (1, 0), "vertical") == \
-        "line 33: only horizon may be used in 'corridor', which contains (1,0)"
+        "line 36: only horizon may be used in 'corridor', which contains (1,0)"
 
 
 def test_why_missing_edge():
-    m = load("specs/paper_case.swarm").mission
+    m = load("specs/contract_example.swarm").mission
     assert dfts.why_missing_edge(m, ((0, 0), "vertical"), ((2, 0), "vertical")).startswith(
         "state (2,0) vertical does not exist")
     assert dfts.why_missing_edge(m, ((0, 0), "vertical"), ((0, 1), "vertical")) is None
@@ -88,7 +88,7 @@ def test_switch_sweeps_between_offsets():
 
 
 def test_networkx_graph_matches_arrays():
-    m = load("specs/paper_case.swarm").mission
+    m = load("specs/contract_example.swarm").mission
     d = dfts.build(m)
     g = d.to_networkx()
     assert g.number_of_nodes() == d.num_states
@@ -126,3 +126,15 @@ guarantee always eventually true
     d = dfts.build(m)
     assert time.perf_counter() - t < 2.0
     assert d.num_states == 3 * (256 * 256 - len(m.grid.obstacles))
+
+
+def test_paper_case_map_forces_corridor_and_shaft_formations():
+    m = load("specs/paper_case.swarm").mission
+    d = dfts.build(m)
+    assert d.num_states == 18 * 3 - 3 * 2 - 2 * 2  # free cells x formations, less `only`
+    assert [f for f in m.formation_names if d.has_state((2, 0), f)] == ["horizon"]
+    assert [f for f in m.formation_names if d.has_state((4, 1), f)] == ["vertical"]
+    assert d.has_edge(((3, 0), "horizon"), ((4, 0), "horizon"))
+    assert d.has_edge(((4, 0), "horizon"), ((4, 0), "vertical"))
+    assert d.has_edge(((4, 0), "vertical"), ((4, 1), "vertical"))
+    assert not d.has_state((0, 1), "vertical")  # the way up from home is blocked

@@ -96,7 +96,7 @@ def test_deterministic():
 
 
 def test_paper_strategy_shape():
-    m = _mission("specs/paper_case.swarm")
+    m = _mission("specs/contract_example.swarm")
     s = synth.synthesize(m).strategy
     assert s.initial == (((0, 0), 1, 0),)
     assert s.outputs[0] == ((0, 0), "vertical")

@@ -31,16 +31,17 @@ import numpy as np
 
 SWARMSPEC_VERSION = "0.1.0"
 SOURCE_FILE = "specs/paper_case.swarm"
-SOURCE_SHA256 = "3bb8aa76d13d3124e8c8c639784010a11b134658191c7830d079c85a49442566"
+SOURCE_SHA256 = "13072d650fcb85dac0b815294b9cc86a7f5088e7a679d2f85cabd8ae52467e37"
 
 MISSION = {
     "name": "paper_case",
     "grid": {"columns": 5, "rows": 5, "cell": 1.0},
     "regions": {
-        "obstacle": [[0, 3], [1, 1], [1, 3], [2, 1], [3, 1], [3, 2]],
+        "obstacle": [[0, 1], [0, 3], [1, 1], [1, 3], [2, 1], [3, 1], [3, 2]],
         "home": [[0, 0]],
         "goal": [[3, 3]],
         "corridor": [[1, 0], [2, 0], [3, 0]],
+        "shaft": [[4, 1], [4, 2]],
     },
     "formations": {
         "horizon": [[-0.35, 0.0], [0.0, 0.0], [0.35, 0.0]],
@@ -67,18 +68,18 @@ MISSION = {
 
 # Line of the .swarm file that each formation and clause comes from.
 SOURCE_LINES = {
-    "formation horizon": 29,
-    "formation vertical": 30,
-    "formation triangle": 31,
-    "assume always (!battery & home -> next battery)": 39,
-    "assume always (!battery & !home -> next !battery)": 40,
-    "guarantee always !obstacle": 42,
-    "guarantee always eventually (goal & triangle)": 43,
-    "guarantee always eventually battery": 44,
+    "formation horizon": 37,
+    "formation vertical": 38,
+    "formation triangle": 39,
+    "assume always (!battery & home -> next battery)": 48,
+    "assume always (!battery & !home -> next !battery)": 49,
+    "guarantee always !obstacle": 51,
+    "guarantee always eventually (goal & triangle)": 52,
+    "guarantee always eventually battery": 53,
 }
 
 # --- the map and the formations ----------------------------------------------------------
-OBSTACLES = ((0, 3), (1, 1), (1, 3), (2, 1), (3, 1), (3, 2))
+OBSTACLES = ((0, 1), (0, 3), (1, 1), (1, 3), (2, 1), (3, 1), (3, 2))
 FORMATION_NAMES = ("horizon", "vertical", "triangle")
 FORMATION_OFFSETS = (
     ((-0.35, 0.0), (0.0, 0.0), (0.35, 0.0)),
@@ -88,52 +89,53 @@ FORMATION_OFFSETS = (
 INPUT_NAMES = ("battery",)
 INPUT_DOMAINS = ((False, True),)
 
-# --- the strategy: a Mealy machine with 33 nodes -----------------------------------------
+# --- the strategy: a Mealy machine with 34 nodes -----------------------------------------
 # Every combination of input values, in the order of INPUT_NAMES; columns of SUCCESSORS.
 VALUATIONS = ((False,), (True,))
 # Node -> (column, row, formation index) of the abstract state the swarm steers to.
 OUTPUTS = (
     (0, 0, 1),  # node 0
-    (0, 1, 1),  # node 1
-    (0, 1, 1),  # node 2
-    (0, 2, 1),  # node 3
-    (0, 2, 1),  # node 4
-    (1, 2, 1),  # node 5
-    (1, 2, 1),  # node 6
-    (2, 2, 1),  # node 7
-    (2, 2, 1),  # node 8
-    (2, 3, 1),  # node 9
-    (2, 3, 1),  # node 10
-    (3, 3, 1),  # node 11
-    (3, 3, 1),  # node 12
-    (3, 3, 2),  # node 13
-    (3, 3, 2),  # node 14
-    (2, 3, 2),  # node 15
-    (3, 3, 2),  # node 16
-    (2, 2, 2),  # node 17
-    (1, 2, 2),  # node 18
-    (0, 2, 2),  # node 19
-    (0, 1, 2),  # node 20
-    (0, 0, 2),  # node 21
-    (0, 0, 2),  # node 22
-    (0, 1, 2),  # node 23
-    (0, 1, 2),  # node 24
-    (0, 2, 2),  # node 25
-    (0, 2, 2),  # node 26
-    (1, 2, 2),  # node 27
-    (1, 2, 2),  # node 28
-    (2, 2, 2),  # node 29
-    (2, 2, 2),  # node 30
-    (2, 3, 2),  # node 31
-    (2, 3, 2),  # node 32
+    (0, 0, 0),  # node 1
+    (0, 0, 0),  # node 2
+    (1, 0, 0),  # node 3
+    (1, 0, 0),  # node 4
+    (2, 0, 0),  # node 5
+    (2, 0, 0),  # node 6
+    (3, 0, 0),  # node 7
+    (3, 0, 0),  # node 8
+    (4, 0, 0),  # node 9
+    (4, 0, 0),  # node 10
+    (4, 0, 1),  # node 11
+    (4, 0, 1),  # node 12
+    (4, 1, 1),  # node 13
+    (4, 1, 1),  # node 14
+    (4, 2, 1),  # node 15
+    (4, 2, 1),  # node 16
+    (4, 3, 1),  # node 17
+    (4, 3, 1),  # node 18
+    (3, 3, 1),  # node 19
+    (3, 3, 1),  # node 20
+    (3, 3, 2),  # node 21
+    (3, 3, 2),  # node 22
+    (4, 3, 2),  # node 23
+    (3, 3, 2),  # node 24
+    (4, 3, 1),  # node 25
+    (4, 2, 1),  # node 26
+    (4, 1, 1),  # node 27
+    (4, 0, 1),  # node 28
+    (4, 0, 0),  # node 29
+    (3, 0, 0),  # node 30
+    (2, 0, 0),  # node 31
+    (1, 0, 0),  # node 32
+    (0, 0, 0),  # node 33
 )
 # Node -> next node for each valuation; -1 where that valuation breaks an assumption.
 SUCCESSORS = (
     (1, 2),  # node 0
-    (3, -1),  # node 1
-    (3, 4),  # node 2
-    (5, -1),  # node 3
-    (5, 6),  # node 4
+    (-1, 3),  # node 1
+    (4, 3),  # node 2
+    (5, 6),  # node 3
+    (5, -1),  # node 4
     (7, -1),  # node 5
     (7, 8),  # node 6
     (9, -1),  # node 7
@@ -145,23 +147,24 @@ SUCCESSORS = (
     (15, -1),  # node 13
     (15, 16),  # node 14
     (17, -1),  # node 15
-    (13, 14),  # node 16
-    (18, -1),  # node 17
-    (19, -1),  # node 18
-    (20, -1),  # node 19
-    (21, -1),  # node 20
-    (-1, 22),  # node 21
+    (17, 18),  # node 16
+    (19, -1),  # node 17
+    (19, 20),  # node 18
+    (21, -1),  # node 19
+    (21, 22),  # node 20
+    (23, -1),  # node 21
     (23, 24),  # node 22
     (25, -1),  # node 23
-    (25, 26),  # node 24
-    (27, -1),  # node 25
-    (27, 28),  # node 26
-    (29, -1),  # node 27
-    (29, 30),  # node 28
-    (31, -1),  # node 29
-    (31, 32),  # node 30
-    (13, -1),  # node 31
-    (13, 14),  # node 32
+    (21, 22),  # node 24
+    (26, -1),  # node 25
+    (27, -1),  # node 26
+    (28, -1),  # node 27
+    (29, -1),  # node 28
+    (30, -1),  # node 29
+    (31, -1),  # node 30
+    (32, -1),  # node 31
+    (33, -1),  # node 32
+    (-1, 2),  # node 33
 )
 # (column, row, valuation, node) for every admissible start.
 INITIAL = ((0, 0, 1, 0),)
