@@ -148,6 +148,17 @@ def _clear(blocked: np.ndarray, pad: int, st: frozenset[geo.Rel], shape: tuple[i
     return ok
 
 
+def region_table(mission: Mission, name: str) -> np.ndarray:
+    """`table[c, r]`: cell (c, r) is in region `name` (a bool array over the grid)."""
+    grid = mission.grid
+    table = np.zeros((grid.columns, grid.rows), dtype=bool)
+    cells = [c for c in mission.region(name).cells if grid.contains(c)]
+    if cells:
+        cs, rs = np.array(cells).T
+        table[cs, rs] = True
+    return table
+
+
 def allowed_by_only(mission: Mission) -> np.ndarray:
     """`allowed[f, c, r]`: no `only` rule forbids formation f at cell (c, r)."""
     grid = mission.grid

@@ -33,7 +33,7 @@ import numpy as np
 from omega.symbolic import temporal as trl
 
 from swarmspec import formula as fm
-from swarmspec.dfts import DIRECTIONS, Dfts
+from swarmspec.dfts import DIRECTIONS, Dfts, region_table
 from swarmspec.mission import ClauseKind, Mission
 
 X, Y, F = "_x", "_y", "_f"
@@ -222,11 +222,7 @@ class Compiler:
     def region(self, name: str, primed: bool) -> Any:
         key = (name, primed)
         if key not in self._regions:
-            grid = self.mission.grid
-            table = np.zeros((grid.columns, grid.rows), dtype=bool)
-            for c, r in self.mission.region(name).cells:
-                if grid.contains((c, r)):
-                    table[c, r] = True
+            table = region_table(self.mission, name)
             p = "'" if primed else ""
             self._regions[key] = bitmap_bdd(self.aut, table, [X + p, Y + p])
         return self._regions[key]

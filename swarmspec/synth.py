@@ -122,11 +122,7 @@ class ExplicitGame:
     def region_mask(self, name: str) -> np.ndarray:
         """Bool over states: the state's cell is in region `name`."""
         if name not in self._region_cache:
-            grid = self.mission.grid
-            table = np.zeros((grid.columns, grid.rows), dtype=bool)
-            for c, r in self.mission.region(name).cells:
-                if grid.contains((c, r)):
-                    table[c, r] = True
+            table = dfts_mod.region_table(self.mission, name)
             self._region_cache[name] = table[self.st_c, self.st_r]
         return self._region_cache[name]
 

@@ -6,12 +6,12 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+from test_codegen import run_isolated
 
 from swarmspec import monitor
 from swarmspec.cli import main
 from swarmspec.frontend import load
 from swarmspec.simulate import RandomEnvironment, load_module, simulate
-from test_codegen import run_isolated
 
 ROOT = Path(__file__).resolve().parent.parent
 SPECS = sorted((ROOT / "specs").glob("*.swarm"))

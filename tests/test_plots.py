@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-import runs
 from PIL import Image
 
+import runs
 from swarmspec import plots
 from swarmspec.frontend import load_text
 
