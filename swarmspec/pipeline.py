@@ -33,12 +33,12 @@ CACHE = Path("build") / "cache"
 
 
 class _Progress(AbstractContextManager["_Progress"]):
-    """A tqdm bar over simulated seconds, shown only on a terminal."""
+    """A tqdm bar over simulated seconds; it appears only once the run has taken 1 s."""
 
     def __init__(self, duration: float) -> None:
         from tqdm import tqdm
 
-        self._bar = tqdm(total=round(duration), unit="sim s", leave=False,
+        self._bar = tqdm(total=round(duration), unit="sim s", leave=False, delay=1.0,
                          bar_format="{l_bar}{bar}| {n:.0f}/{total:.0f} s [{elapsed}]")
         self._shown = 0
 
@@ -52,7 +52,8 @@ class _Progress(AbstractContextManager["_Progress"]):
 
 
 def _progress(duration: float) -> AbstractContextManager[Callable[[float], None] | None]:
-    if sys.stderr.isatty() and duration >= 5.0:
+    """A progress bar when the user watches a terminal; nothing when output is redirected."""
+    if sys.stdout.isatty() and sys.stderr.isatty():
         return _Progress(duration)
     return nullcontext(None)
 
