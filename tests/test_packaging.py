@@ -1,0 +1,32 @@
+"""The wheel carries the grammar and the templates, and works when not installed editable."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def test_wheel_ships_grammar_and_templates_and_runs(tmp_path: Path) -> None:
+    subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation",
+                    "-q", "-w", str(tmp_path / "wheel"), str(ROOT)], check=True,
+                   capture_output=True)
+    wheel = next((tmp_path / "wheel").glob("swarmspec-*.whl"))
+    names = set(zipfile.ZipFile(wheel).namelist())
+    assert {"swarmspec/grammars/swarm.lark", "swarmspec/templates/controller.py.j2",
+            "swarmspec/refine/qp.py", "swarmspec/runtime.py"} <= names
+    target = tmp_path / "site"
+    subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--target",
+                    str(target), str(wheel)], check=True, capture_output=True)
+    spec = str(ROOT / "specs" / "paper_case.swarm")
+    script = ("import swarmspec.parser as p, sys; "
+              f"assert p.__file__.startswith({str(target)!r}), p.__file__; "
+              f"from swarmspec.cli import main; sys.exit(main(['lint', {spec!r}]))")
+    env = {"PYTHONPATH": str(target), "PATH": "/usr/bin:/bin"}
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          cwd=tmp_path, env=env)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert "ok (0 errors" in proc.stdout
