@@ -196,7 +196,7 @@ class SwarmController:
             raise ValueError("positions must be an array of shape (robots, 2)") from None
         if x.shape != (self.robots, 2):
             raise ValueError(f"positions must have shape ({self.robots}, 2); got {x.shape}")
-        if not np.all(np.isfinite(x)):
+        if not np.isfinite(x).all():
             raise ValueError("positions must be finite numbers")
         return x
 
@@ -270,7 +270,7 @@ class SwarmController:
     def _reached(self, x: np.ndarray) -> bool:
         # at_target() and step() usually see the same positions: decide only once.
         memo = self._reached_memo
-        if memo is not None and memo[0] == self.target and np.array_equal(memo[1], x):
+        if memo is not None and memo[0] == self.target and (memo[1] == x).all():
             return memo[2]
         assert self.target is not None
         cell, formation = self.target
