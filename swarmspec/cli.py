@@ -33,7 +33,7 @@ def _print_diagnostics(result: FrontEndResult, fmt: str) -> None:
         print(render_all(result.diagnostics, result.source), file=sys.stderr)
 
 
-def front_end(path: str, fmt: str = "text", quiet_ok: bool = False) -> FrontEndResult | int:
+def front_end(path: str, fmt: str = "text") -> FrontEndResult | int:
     """Load a mission and print its diagnostics; an exit code if it cannot go on."""
     try:
         result = load(path)

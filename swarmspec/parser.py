@@ -11,8 +11,9 @@ import difflib
 import functools
 import re
 import threading
+import unicodedata
 from collections.abc import Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from importlib import resources
 from pathlib import Path
 
@@ -121,7 +122,7 @@ def parse(text: str, file: str = "<input>") -> ParseResult:
         try:
             tree = _parse_text(work)
         except (UnexpectedInput, _GluedKeyword) as exc:
-            diag = _syntax_error(exc, work, file)
+            diag = _note_non_ascii(_syntax_error(exc, work, file), work)
             if diag in diagnostics or len(diagnostics) >= MAX_ERRORS:
                 break
             diagnostics.append(diag)
@@ -419,6 +420,21 @@ def _syntax_error(exc: UnexpectedInput | _GluedKeyword, text: str, file: str) ->
         return error("E001", "unexpected end of file", Span.point(file, line, 1),
                      suggestion=f"expected {_expected_text(set(exc.expected))}")
     return error("E001", "syntax error", Span.point(file, exc.line, exc.column))
+
+
+def _note_non_ascii(diag: Diagnostic, text: str) -> Diagnostic:
+    """Point out a non-ASCII look-alike (a Cyrillic 'о' for an 'o', say) in the marked word."""
+    line = _line_text(text, diag.span.line)
+    start = diag.span.column - 1
+    word = re.match(r"\S*", line[start:])
+    for offset, char in enumerate(word.group(0) if word else ""):
+        if not char.isascii():
+            name = unicodedata.name(char, "an unnamed character")
+            note = Note(f"column {start + offset + 1} holds U+{ord(char):04X} ({name}): names "
+                        "and keywords are ASCII (A-Z, a-z, 0-9, _), so this may be a "
+                        "look-alike of an ASCII letter")
+            return replace(diag, notes=(*diag.notes, note))
+    return diag
 
 
 def _line_text(text: str, line: int) -> str:
