@@ -113,6 +113,7 @@ def cmd_check(args: argparse.Namespace) -> int:
     print(f"  transition system: {res.states} states, {res.edges} edges")
     if res.realizable:
         print(f"  strategy: {res.strategy_nodes} nodes")
+        _warn_if_vacuous(args.file, res)
     else:
         _print_why(res, sys.stdout)
     stages = ", ".join(f"{k} {v:.3f} s" for k, v in res.timings.items())
@@ -130,6 +131,14 @@ def _print_why(res: Any, out: Any) -> None:
         for c in why.core:
             print(f"    {c.span.file}:{c.span.line}:{c.span.column}: guarantee {c.text}",
                   file=out)
+
+
+def _warn_if_vacuous(path: str, res: Any) -> None:
+    """A strategy with no admissible start: the initial assumptions contradict each other."""
+    if res.strategy is not None and not res.strategy.initial:
+        print(f"{path}: warning: no input values satisfy the initial assumptions and the "
+              "inputs' declared values, so every run breaks an assumption at the start and the "
+              "mission holds only vacuously", file=sys.stderr)
 
 
 def _synthesize(path: str) -> tuple[Any, Any] | int:
@@ -162,6 +171,7 @@ def cmd_compile(args: argparse.Namespace) -> int:
     if isinstance(done, int):
         return done
     mission, res = done
+    _warn_if_vacuous(args.file, res)
     try:
         name = compiler.check_module_name(args.name) if args.name else None
     except compiler.ModuleNameError as exc:

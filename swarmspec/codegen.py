@@ -224,6 +224,7 @@ def render_module(mission: Mission, strategy: Strategy, *, module_name: str, sou
         "input_names": tuple(i.name for i in mission.inputs),
         "input_domains": tuple(i.domain for i in mission.inputs),
         "tables": t,
+        "start_cells": tuple(mission.start.cells),
         "start_formation": mission.formation_names.index(mission.start.formation),
         "nodes": len(t.outputs),
     }

@@ -85,6 +85,7 @@ class Program:
     outputs: tuple[tuple[int, int, int], ...]
     successors: tuple[tuple[int, ...], ...]
     initial: tuple[tuple[int, int, int, int], ...]
+    start_cells: tuple[tuple[int, int], ...]
     start_formation: int
     qp: Mapping[str, object]
 
@@ -207,7 +208,7 @@ class SwarmController:
     # -- the API --------------------------------------------------------------------
     def start_positions(self) -> np.ndarray:
         """The first start cell's centre plus the start formation's offsets."""
-        c, r, _, _ = self.program.initial[0]
+        c, r = self.program.start_cells[0]
         offsets = np.asarray(self.program.formation_offsets[self.program.start_formation])
         return np.asarray(self.program.center((c, r))) + offsets
 
@@ -216,7 +217,7 @@ class SwarmController:
         x = self._positions(positions)
         valuation = self._valuation(inputs)
         cell = self._cell_of(x.mean(axis=0))
-        starts = sorted({(c, r) for c, r, _, _ in self.program.initial})
+        starts = self.program.start_cells
         if cell not in starts:
             raise ValueError(f"the robots' centroid {tuple(round(v, 3) for v in x.mean(axis=0))}"
                              f" is in cell {cell}; the mission starts in "

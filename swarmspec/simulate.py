@@ -155,9 +155,12 @@ def simulate(module: ModuleType, mission: Mission, environment: Environment, *,
     ctl = module.Controller(on_assumption_violation="hold")
     program = module.PROGRAM
     x = ctl.start_positions()
-    start_cell = (int(program.initial[0][0]), int(program.initial[0][1]))
+    start_cell = program.start_cells[0]
+    allowed = [v for c, r, v, _ in program.initial if (c, r) == start_cell]
+    # With no admissible start (the initial assumptions contradict each other) every choice
+    # breaks an assumption; the controller holds and the monitor reports it.
     first = [dict(zip(program.input_names, program.valuations[v], strict=True))
-             for c, r, v, _ in program.initial if (c, r) == start_cell]
+             for v in (allowed or range(len(program.valuations)))]
     inputs = environment.initial(first)
     ctl.reset(x, inputs)
     steps = int(round(duration / dt))
@@ -179,7 +182,9 @@ def simulate(module: ModuleType, mission: Mission, environment: Environment, *,
         if ctl.at_target(x):
             if reached_at[-1] is None:
                 reached_at[-1] = t
-            inputs = environment.choose(t, inputs, ctl.admissible_inputs())
+            admissible = ctl.admissible_inputs()
+            if admissible:  # none: every value breaks an assumption, keep the current ones
+                inputs = environment.choose(t, inputs, admissible)
         before = ctl.stats["abstract_steps"]
         u = ctl.step(x, inputs)
         if ctl.stats["abstract_steps"] != before:

@@ -84,3 +84,27 @@ def test_simulate_command_writes_the_run(tmp_path: Path,
         assert (out / name).stat().st_size > 0, name
     assert main(["monitor", str(out)]) == 0
     assert "the run satisfies the mission" in capsys.readouterr().out
+
+
+VACUOUS = (ROOT / "specs" / "paper_case.swarm").read_text("utf-8").replace(
+    "input battery : bool = true", "input battery : bool = true\nassume !battery")
+
+
+def test_contradictory_initial_assumptions_are_flagged(tmp_path: Path,
+                                                       capsys: pytest.CaptureFixture[str]
+                                                       ) -> None:
+    spec = tmp_path / "vacuous.swarm"
+    spec.write_text(VACUOUS, encoding="utf-8")
+    assert main(["check", str(spec)]) == 0
+    assert "holds only vacuously" in capsys.readouterr().err
+    out = tmp_path / "vacuous.py"
+    assert main(["compile", str(spec), "-o", str(out)]) == 0
+    module = load_module(out)
+    ctl = module.Controller()
+    with pytest.raises(module.AssumptionViolation):
+        ctl.reset(ctl.start_positions(), {"battery": True})
+    mission = load(spec).mission
+    assert mission is not None
+    run = simulate(module, mission, RandomEnvironment(seed=0), duration=2.0, dt=0.01)
+    report = monitor.check(mission, run)
+    assert report.ok and report.assumption_broken_at == 0

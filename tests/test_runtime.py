@@ -196,7 +196,8 @@ def program_for(m: Mission) -> Program:
                    formation_names=m.formation_names,
                    formation_offsets=tuple(f.offsets for f in m.formations),
                    input_names=(), input_domains=(), valuations=((),), outputs=(),
-                   successors=(), initial=(), start_formation=0, qp={})
+                   successors=(), initial=(), start_cells=m.start.cells, start_formation=0,
+                   qp={})
 
 
 @pytest.mark.parametrize("spec", sorted((ROOT / "specs").glob("*.swarm")), ids=lambda p: p.name)
