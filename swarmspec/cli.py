@@ -111,6 +111,10 @@ def cmd_check(args: argparse.Namespace) -> int:
     verdict = "realizable" if res.realizable else "unrealizable"
     print(f"{args.file}: {verdict} ({res.backend} back end)")
     print(f"  transition system: {res.states} states, {res.edges} edges")
+    dropped = res.details.get("pruned_moves", 0)
+    if dropped:
+        print(f"    ({dropped} geometrically possible moves dropped: in simulation the QP "
+              "does not carry them out within settle_time)")
     if res.realizable:
         print(f"  strategy: {res.strategy_nodes} nodes")
         _warn_if_vacuous(args.file, res)
@@ -230,16 +234,15 @@ def cmd_demo_waypoint(args: argparse.Namespace) -> int:
 
 
 def cmd_graph(args: argparse.Namespace) -> int:
-    from swarmspec import dfts as dfts_mod
+    from swarmspec import feasibility, synth
     from swarmspec import graph_export as gx
-    from swarmspec import synth
     outcome = front_end(args.file)
     if isinstance(outcome, int):
         return outcome
     mission = outcome.mission
     assert mission is not None
     if args.what == "dfts":
-        d = dfts_mod.build(mission)
+        d, _ = feasibility.feasible_dfts(mission)  # the model synthesis uses
         text = gx.to_json(gx.dfts_data(d)) + "\n" if args.format == "json" else gx.dfts_dot(d)
     else:
         res = synth.synthesize(mission, backend="explicit")

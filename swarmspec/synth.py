@@ -40,6 +40,7 @@ from typing import Any
 import numpy as np
 
 from swarmspec import dfts as dfts_mod
+from swarmspec import feasibility
 from swarmspec import formula as fm
 from swarmspec.dfts import DIRECTIONS, Dfts
 from swarmspec.mission import Cell, Clause, ClauseKind, Mission
@@ -529,9 +530,12 @@ def synthesize(mission: Mission, backend: str = "omega", cross_check: bool = Tru
 
     d = dfts_mod.build(mission)
     lap("dfts")
+    d, pruned = feasibility.prune(mission, d)
+    lap("qp feasibility")
     eg = ExplicitGame(mission, d)
     lap("explicit game")
-    details: dict[str, Any] = {}
+    details: dict[str, Any] = {"pruned_moves": len(pruned.edges),
+                               "feasibility_simulations": pruned.simulations}
 
     def result(ok: bool, strategy: Strategy | None = None,
                why: Explanation | None = None) -> SynthesisResult:

@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from swarmspec import dfts as dfts_mod
+from swarmspec import feasibility
 from swarmspec import formula as fm
 from swarmspec.mission import ClauseKind, Mission
 
@@ -165,7 +166,7 @@ def synthesize(mission: Mission, strategy: bool = True) -> TulipResult:
     sys.setrecursionlimit(max(sys.getrecursionlimit(), RECURSION_LIMIT))
     timings: dict[str, float] = {}
     t = time.perf_counter()
-    d = dfts_mod.build(mission)
+    d, _ = feasibility.feasible_dfts(mission)
     missing = [c for c in mission.start.cells if not d.has_state(c, mission.start.formation)]
     if missing:
         return TulipResult(False, 0, d.num_states, d.num_edges, timings,

@@ -89,7 +89,7 @@ FORMATION_OFFSETS = (
 INPUT_NAMES = ("battery",)
 INPUT_DOMAINS = ((False, True),)
 
-# --- the strategy: a Mealy machine with 34 nodes -----------------------------------------
+# --- the strategy: a Mealy machine with 35 nodes -----------------------------------------
 # Every combination of input values, in the order of INPUT_NAMES; columns of SUCCESSORS.
 VALUATIONS = ((False,), (True,))
 # Node -> (column, row, formation index) of the abstract state the swarm steers to.
@@ -119,15 +119,16 @@ OUTPUTS = (
     (3, 3, 2),  # node 22
     (4, 3, 2),  # node 23
     (3, 3, 2),  # node 24
-    (4, 3, 1),  # node 25
-    (4, 2, 1),  # node 26
-    (4, 1, 1),  # node 27
-    (4, 0, 1),  # node 28
-    (4, 0, 0),  # node 29
-    (3, 0, 0),  # node 30
-    (2, 0, 0),  # node 31
-    (1, 0, 0),  # node 32
-    (0, 0, 0),  # node 33
+    (4, 3, 0),  # node 25
+    (4, 3, 1),  # node 26
+    (4, 2, 1),  # node 27
+    (4, 1, 1),  # node 28
+    (4, 0, 1),  # node 29
+    (4, 0, 0),  # node 30
+    (3, 0, 0),  # node 31
+    (2, 0, 0),  # node 32
+    (1, 0, 0),  # node 33
+    (0, 0, 0),  # node 34
 )
 # Node -> next node for each valuation; -1 where that valuation breaks an assumption.
 SUCCESSORS = (
@@ -164,7 +165,8 @@ SUCCESSORS = (
     (31, -1),  # node 30
     (32, -1),  # node 31
     (33, -1),  # node 32
-    (-1, 2),  # node 33
+    (34, -1),  # node 33
+    (-1, 2),  # node 34
 )
 # (column, row, valuation, node) for every admissible start.
 INITIAL = ((0, 0, 1, 0),)

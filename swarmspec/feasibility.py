@@ -1,0 +1,148 @@
+"""Keep only the abstract moves the refinement QP can carry out (the paper's pruning).
+
+The DFTS admits a move when the robots fit (geometry); that does not yet mean
+the QP of Sec. III-C brings the swarm there within `settle_time`: all the
+fixed-time CLFs share one slack, so a formation switch in which robots must
+pass each other inside a tight box can be infeasible, and the controller then
+stops. The paper resolves this by pruning such transitions from the abstraction
+("waypoints leading to the infeasible QP are recognized as infeasible
+transitions and eliminated"). This stage does it by simulation, with the very
+QP and free-space box the generated controller uses:
+
+1. for each kind of move (formation f -> g, direction), simulate it once from the
+   nominal configuration inside the *tightest* box, the robots' own bounding box
+   (as if every neighbouring cell were an obstacle); if the swarm settles within
+   `settle_time` without a QP failure, every move of that kind is kept;
+2. otherwise simulate each distinct box of that kind (the box depends only on the
+   cells around the move) and drop the moves whose box fails.
+
+Step 1 assumes that what succeeds in the tightest box succeeds in any larger
+one; the end-to-end tests check the generated controllers on every spec.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from swarmspec import codegen
+from swarmspec import dfts as dfts_mod
+from swarmspec.dfts import DIRECTIONS, Dfts
+from swarmspec.mission import Mission
+from swarmspec.refine.qp import FormationQp, QpParams, reached
+from swarmspec.runtime import Box, Program, disc_bounds, move_box
+
+DT = 0.01
+SLACK = 1.05
+"""A move passes if it settles within SLACK x settle_time (discretisation allowance)."""
+
+State = tuple[tuple[int, int], str]
+
+
+@dataclass(frozen=True)
+class Pruned:
+    """What the stage removed, for reports and `why_missing_edge`."""
+
+    edges: tuple[tuple[State, State], ...]
+    simulations: int
+
+
+def map_program(mission: Mission) -> Program:
+    """A runtime `Program` with the mission's map and formations (no strategy)."""
+    grid = mission.grid
+    return Program(name=mission.name, columns=grid.columns, rows=grid.rows,
+                   cell_size=grid.cell_size, obstacles=grid.obstacles,
+                   formation_names=mission.formation_names,
+                   formation_offsets=tuple(f.offsets for f in mission.formations),
+                   input_names=(), input_domains=(), valuations=((),), outputs=(),
+                   successors=(), initial=(), start_cells=mission.start.cells,
+                   start_formation=0, qp={})
+
+
+class _Simulator:
+    """Runs one abstract move with the controller's QP; remembers every answer."""
+
+    def __init__(self, mission: Mission) -> None:
+        self.mission = mission
+        self.program = map_program(mission)
+        self.params = QpParams(**codegen.qp_params(mission))
+        self.qp = FormationQp(self.params)
+        self.runs = 0
+        self._seen: dict[tuple[object, ...], bool] = {}
+
+    def settles(self, a: State, b: State, box: Box) -> bool:
+        """Does the swarm get from a's nominal configuration to b inside `box` in time?"""
+        p = self.program
+        key = (a[1], b[1], b[0][0] - a[0][0], b[0][1] - a[0][1],
+               *np.round(np.subtract(box, (*p.center(a[0]), *p.center(a[0]))), 9))
+        if key not in self._seen:
+            self._seen[key] = self._simulate(a, b, box)
+        return self._seen[key]
+
+    def _simulate(self, a: State, b: State, box: Box) -> bool:
+        self.runs += 1
+        p, params = self.program, self.params
+        x = np.asarray(p.center(a[0])) + p.offsets(a[1])
+        waypoint, offsets = p.center(b[0]), p.offsets(b[1])
+        for _ in range(int(SLACK * params.settle_time / DT) + 1):
+            if reached(x, waypoint, offsets, params.goal_tolerance,
+                       params.formation_tolerance):
+                return True
+            result = self.qp.solve(x, waypoint, offsets, box)
+            if not result.ok:
+                return False
+            x = x + DT * result.u
+        return False
+
+    def tightest_box(self, a: State, b: State) -> Box:
+        p, r = self.program, self.params.radius
+        points = np.vstack([np.asarray(p.center(cell)) + p.offsets(f) for cell, f in (a, b)])
+        x0, y0, x1, y1 = disc_bounds(points, r)
+        return (x0 + r, y0 + r, x1 - r, y1 - r)
+
+
+def _kinds(d: Dfts) -> list[tuple[str, int, int, np.ndarray]]:
+    """(array name, f, d-or-g, cells) for every kind of non-stay move present."""
+    kinds = []
+    n = len(d.formations)
+    for f in range(n):
+        for k in range(len(DIRECTIONS)):
+            kinds.append(("moves", f, k, d.moves[f, k]))
+        for g in range(n):
+            if g != f:
+                kinds.append(("switches", f, g, d.switches[f, g]))
+    return [k for k in kinds if k[3].any()]
+
+
+def _ends(d: Dfts, kind: str, f: int, k: int, c: int, r: int) -> tuple[State, State]:
+    name = d.formations[f]
+    if kind == "moves":
+        dx, dy = DIRECTIONS[k][1]
+        return ((c, r), name), ((c + dx, r + dy), name)
+    return ((c, r), name), ((c, r), d.formations[k])
+
+
+def prune(mission: Mission, d: Dfts) -> tuple[Dfts, Pruned]:
+    """The DFTS without the moves the QP cannot carry out in fixed time."""
+    sim = _Simulator(mission)
+    moves, switches = d.moves.copy(), d.switches.copy()
+    arrays = {"moves": moves, "switches": switches}
+    removed: list[tuple[State, State]] = []
+    for kind, f, k, cells in _kinds(d):
+        cs, rs = np.nonzero(cells)
+        a, b = _ends(d, kind, f, k, int(cs[0]), int(rs[0]))
+        if sim.settles(a, b, sim.tightest_box(a, b)):
+            continue
+        for c, r in zip(cs.tolist(), rs.tolist(), strict=True):
+            a, b = _ends(d, kind, f, k, c, r)
+            if not sim.settles(a, b, move_box(sim.program, a, b, sim.params.radius)):
+                arrays[kind][f, k, c, r] = False
+                removed.append((a, b))
+    pruned = replace(d, moves=moves, switches=switches)
+    return pruned, Pruned(tuple(sorted(removed)), sim.runs)
+
+
+def feasible_dfts(mission: Mission) -> tuple[Dfts, Pruned]:
+    """The abstraction synthesis uses: the geometric DFTS, pruned by the QP."""
+    return prune(mission, dfts_mod.build(mission))
