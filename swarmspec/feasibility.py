@@ -33,9 +33,12 @@ from swarmspec.mission import Mission
 from swarmspec.refine.qp import FormationQp, QpParams, reached
 from swarmspec.runtime import Box, Program, disc_bounds, move_box
 
-DT = 0.01
+DT = 0.02
+"""Time step of the check [s]: the barriers are exact in discrete time up to 1/max_barrier_rate."""
 SLACK = 1.05
 """A move passes if it settles within SLACK x settle_time (discretisation allowance)."""
+STOPPED = 1e-9
+"""Speed [m/s] below which a swarm that has not arrived is stuck for good."""
 
 State = tuple[tuple[int, int], str]
 
@@ -90,8 +93,8 @@ class _Simulator:
                        params.formation_tolerance):
                 return True
             result = self.qp.solve(x, waypoint, offsets, box)
-            if not result.ok:
-                return False
+            if not result.ok or not np.abs(result.u).max() > STOPPED:
+                return False  # a failed QP, or a deadlock: u = k(x) = 0 keeps x where it is
             x = x + DT * result.u
         return False
 
