@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from swarmspec.refine.qp import FormationQp, QpParams, reached
+from swarmspec.refine.qp import FormationQp, QpParams, QpResult, reached
 
 NOT_ADMISSIBLE = -1
 """Successor entry for an input valuation that breaks a safety assumption."""
@@ -165,7 +165,7 @@ class SwarmController:
         self._clear_stats()
         self.state: tuple[tuple[int, int], str] | None = None
         self.target: tuple[tuple[int, int], str] | None = None
-        self.last_qp = None
+        self.last_qp: QpResult | None = None
         self._node: int | None = None
         self._box: Box | None = None
         self._next_box: Box | None = None

@@ -857,7 +857,7 @@ class SwarmController:
         self._clear_stats()
         self.state: tuple[tuple[int, int], str] | None = None
         self.target: tuple[tuple[int, int], str] | None = None
-        self.last_qp = None
+        self.last_qp: QpResult | None = None
         self._node: int | None = None
         self._box: Box | None = None
         self._next_box: Box | None = None
