@@ -123,24 +123,6 @@ def _rows(rows: Sequence[Sequence[Any]], comment: str = "node") -> str:
 
 # --- the mission as data ---------------------------------------------------------------
 
-def qp_params(mission: Mission) -> dict[str, Any]:
-    s, c = mission.swarm, mission.control
-    return {
-        "robots": s.robots,
-        "max_speed": s.max_speed,
-        "separation": s.separation,
-        "radius": s.radius,
-        "settle_time": c.settle_time,
-        "mu": c.mu,
-        "goal_tolerance": c.goal_tolerance,
-        "formation_tolerance": c.formation_tolerance,
-        "slack_weight": c.slack_weight,
-        "polygon_sides": c.polygon_sides,
-        "max_barrier_rate": c.max_barrier_rate,
-        "solver": c.solver,
-    }
-
-
 def mission_dict(mission: Mission) -> dict[str, Any]:
     """The `MISSION` value of the controller contract (JSON-compatible)."""
     return {
@@ -152,7 +134,7 @@ def mission_dict(mission: Mission) -> dict[str, Any]:
         "inputs": {i.name: list(i.domain) for i in mission.inputs},
         "start": {"cells": [[c, r] for c, r in mission.start.cells],
                   "formation": mission.start.formation},
-        "params": qp_params(mission),
+        "params": mission.qp_params(),
     }
 
 

@@ -13,11 +13,13 @@ QP and free-space box the generated controller uses:
    nominal configuration inside the *tightest* box, the robots' own bounding box
    (as if every neighbouring cell were an obstacle); if the swarm settles within
    `settle_time` without a QP failure, every move of that kind is kept;
-2. otherwise simulate each distinct box of that kind (the box depends only on the
+2. if it does not settle even with no box at all (free space), every move of that
+   kind is dropped;
+3. otherwise simulate each distinct box of that kind (the box depends only on the
    cells around the move) and drop the moves whose box fails.
 
-Step 1 assumes that what succeeds in the tightest box succeeds in any larger
-one; the end-to-end tests check the generated controllers on every spec.
+Steps 1 and 2 assume that what succeeds in a box succeeds in any larger one;
+the end-to-end tests check the generated controllers on every spec.
 """
 
 from __future__ import annotations
@@ -26,7 +28,6 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from swarmspec import codegen
 from swarmspec import dfts as dfts_mod
 from swarmspec.dfts import DIRECTIONS, Dfts
 from swarmspec.mission import Mission
@@ -69,21 +70,23 @@ class _Simulator:
     def __init__(self, mission: Mission) -> None:
         self.mission = mission
         self.program = map_program(mission)
-        self.params = QpParams(**codegen.qp_params(mission))
+        self.params = QpParams(**mission.qp_params())  # type: ignore[arg-type]
         self.qp = FormationQp(self.params)
         self.runs = 0
         self._seen: dict[tuple[object, ...], bool] = {}
 
-    def settles(self, a: State, b: State, box: Box) -> bool:
-        """Does the swarm get from a's nominal configuration to b inside `box` in time?"""
+    def settles(self, a: State, b: State, box: Box | None) -> bool:
+        """Does the swarm get from a's nominal configuration to b inside `box` (None: free
+        space) within the settle time?"""
         p = self.program
-        key = (a[1], b[1], b[0][0] - a[0][0], b[0][1] - a[0][1],
-               *np.round(np.subtract(box, (*p.center(a[0]), *p.center(a[0]))), 9))
+        where = () if box is None else tuple(
+            np.round(np.subtract(box, (*p.center(a[0]), *p.center(a[0]))), 9))
+        key = (a[1], b[1], b[0][0] - a[0][0], b[0][1] - a[0][1], box is None, *where)
         if key not in self._seen:
             self._seen[key] = self._simulate(a, b, box)
         return self._seen[key]
 
-    def _simulate(self, a: State, b: State, box: Box) -> bool:
+    def _simulate(self, a: State, b: State, box: Box | None) -> bool:
         self.runs += 1
         p, params = self.program, self.params
         x = np.asarray(p.center(a[0])) + p.offsets(a[1])
@@ -137,11 +140,16 @@ def prune(mission: Mission, d: Dfts) -> tuple[Dfts, Pruned]:
         a, b = _ends(d, kind, f, k, int(cs[0]), int(rs[0]))
         if sim.settles(a, b, sim.tightest_box(a, b)):
             continue
-        for c, r in zip(cs.tolist(), rs.tolist(), strict=True):
-            a, b = _ends(d, kind, f, k, c, r)
-            if not sim.settles(a, b, move_box(sim.program, a, b, sim.params.radius)):
-                arrays[kind][f, k, c, r] = False
-                removed.append((a, b))
+        if not sim.settles(a, b, None):  # fails even with no obstacle at all
+            kept = np.zeros_like(cells)
+        else:
+            kept = np.array(cells)
+            for c, r in zip(cs.tolist(), rs.tolist(), strict=True):
+                a, b = _ends(d, kind, f, k, c, r)
+                kept[c, r] = sim.settles(a, b, move_box(sim.program, a, b, sim.params.radius))
+        arrays[kind][f, k] = kept
+        removed += [_ends(d, kind, f, k, c, r) for c, r in zip(*np.nonzero(cells & ~kept),
+                                                              strict=True)]
     pruned = replace(d, moves=moves, switches=switches)
     return pruned, Pruned(tuple(sorted(removed)), sim.runs)
 

@@ -180,6 +180,24 @@ class Mission:
     def formation_names(self) -> tuple[str, ...]:
         return tuple(f.name for f in self.formations)
 
+    def qp_params(self) -> dict[str, int | float | str]:
+        """The parameters of the refinement QP (keyword arguments of `refine.qp.QpParams`)."""
+        s, c = self.swarm, self.control
+        return {
+            "robots": s.robots,
+            "max_speed": s.max_speed,
+            "separation": s.separation,
+            "radius": s.radius,
+            "settle_time": c.settle_time,
+            "mu": c.mu,
+            "goal_tolerance": c.goal_tolerance,
+            "formation_tolerance": c.formation_tolerance,
+            "slack_weight": c.slack_weight,
+            "polygon_sides": c.polygon_sides,
+            "max_barrier_rate": c.max_barrier_rate,
+            "solver": c.solver,
+        }
+
     def regions_of(self, cell: Cell) -> tuple[str, ...]:
         """Names of the regions containing `cell`, in declaration order."""
         return tuple(r.name for r in self.regions if cell in r.cells)
