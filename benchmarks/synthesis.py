@@ -129,6 +129,15 @@ def time_swarmspec(path: Path, timeout: float) -> dict[str, object]:
             "stages": report["timings"]}
 
 
+def time_swarmspec_median(path: Path, timeout: float, repeat: int) -> dict[str, object]:
+    """`time_swarmspec` `repeat` times (it is quick); the run with the median time."""
+    runs = [time_swarmspec(path, timeout) for _ in range(max(1, repeat))]
+    runs.sort(key=lambda r: float(r["seconds"]))  # type: ignore[arg-type]
+    median = dict(runs[len(runs) // 2])
+    median["all_seconds"] = [r["seconds"] for r in runs]
+    return median
+
+
 def time_tulip(path: Path, timeout: float) -> dict[str, object]:
     cmd = [sys.executable, "-c", TULIP_RUNNER, str(path)]
     t0 = time.perf_counter()
@@ -154,6 +163,8 @@ def main() -> int:
     ap.add_argument("--timeout", type=float, default=600)
     ap.add_argument("--tulip-timeout", type=float, default=600)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--repeat", type=int, default=3,
+                    help="swarmspec runs per size; the median is reported (TuLiP runs once)")
     ap.add_argument("--output", type=Path, default=RESULTS)
     args = ap.parse_args()
     rows = []
@@ -161,7 +172,9 @@ def main() -> int:
         for n in args.sizes:
             path = Path(tmp) / f"bench_{n}.swarm"
             path.write_text(generate(n, args.seed))
-            row: dict[str, object] = {"n": n, "swarmspec": time_swarmspec(path, args.timeout)}
+            repeat = args.repeat if n <= 128 else 1
+            row: dict[str, object] = {"n": n, "swarmspec": time_swarmspec_median(
+                path, args.timeout, repeat)}
             if n in args.tulip_sizes:
                 row["tulip"] = time_tulip(path, args.tulip_timeout)
             rows.append(row)
