@@ -87,7 +87,7 @@ _BOUNDARY = _KeywordBoundary()
 @functools.cache
 def _lark() -> Lark:
     lark = Lark(grammar_text(), parser="lalr", propagate_positions=True,
-                maybe_placeholders=False, postlex=_BOUNDARY)
+                maybe_placeholders=False, postlex=_BOUNDARY, cache=True)
     _BOUNDARY.keywords = frozenset(
         t.name for t in lark.terminals
         if t.pattern.type == "str" and re.fullmatch(r"[A-Za-z_]+", t.pattern.value))
