@@ -136,8 +136,7 @@ def load_module(path: Path) -> ModuleType:
 def propositions(mission: Mission, cell: tuple[int, int], formation: str,
                  inputs: Mapping[str, Value]) -> tuple[str, ...]:
     """Atomic propositions true in an abstract state under given inputs."""
-    props = [r.name for r in mission.regions if cell in r.cells]
-    props.append(formation)
+    props = [*mission.regions_of(cell), formation]
     for i in mission.inputs:
         value = inputs[i.name]
         if i.is_bool:

@@ -21,6 +21,7 @@ import numpy as np
 from swarmspec.frontend import load, load_text
 from swarmspec.mission import Mission
 from swarmspec.record import Letter, Run
+from swarmspec.simulate import propositions
 
 ROOT = Path(__file__).resolve().parent.parent
 PAPER = ROOT / "specs" / "contract_example.swarm"  # the map these hand-made runs follow
@@ -116,19 +117,6 @@ def morph(a: np.ndarray, b: np.ndarray) -> Callable[[float], np.ndarray]:
     return lambda s: (1 - s) * a + s * b
 
 
-def props(mission: Mission, cell: tuple[int, int], formation: str,
-          inputs: dict[str, object]) -> tuple[str, ...]:
-    out = list(mission.regions_of(cell)) + [formation]
-    for inp in mission.inputs:
-        value = inputs[inp.name]
-        if inp.is_bool:
-            if value:
-                out.append(inp.name)
-        else:
-            out.append(f"{inp.name}=={value}")
-    return tuple(out)
-
-
 def build_run(mission: Mission, steps: Sequence[Step], *, step_time: float = 2.0,
               step_times: dict[int, float] | None = None, dt: float = 0.05,
               hold: float = 0.5, unreached_last: bool = False,
@@ -153,7 +141,7 @@ def build_run(mission: Mission, steps: Sequence[Step], *, step_time: float = 2.0
     tcell = [cell0]
     tform = [names.index(form0)]
     tval = [valuations.index(tuple(inputs0[n] for n in input_names))]
-    word = [Letter(0, dict(inputs0), cell0, form0, 0.0, 0.0, props(mission, cell0, form0,
+    word = [Letter(0, dict(inputs0), cell0, form0, 0.0, 0.0, propositions(mission, cell0, form0,
                                                                      inputs0),
                    0 not in assumption_bad)]
     t = 0.0
@@ -176,7 +164,7 @@ def build_run(mission: Mission, steps: Sequence[Step], *, step_time: float = 2.0
             tval.append(valuations.index(tuple(inputs[nm] for nm in input_names)))
         reached = None if last else t + n * dt
         word.append(Letter(k, dict(inputs), cell, form, t, reached,
-                           props(mission, cell, form, inputs), k not in assumption_bad))
+                           propositions(mission, cell, form, inputs), k not in assumption_bad))
         t += n * dt
     if not unreached_last:
         for j in range(1, round(hold / dt) + 1):
