@@ -127,8 +127,7 @@ def mission_dict(mission: Mission) -> dict[str, Any]:
     """The `MISSION` value of the controller contract (JSON-compatible)."""
     return {
         "name": mission.name,
-        "grid": {"columns": mission.grid.columns, "rows": mission.grid.rows,
-                 "cell": mission.grid.cell_size},
+        "grid": (mission.grid.columns, mission.grid.rows, mission.grid.cell_size),
         "regions": {r.name: [[c, row] for c, row in sorted(r.cells)] for r in mission.regions},
         "formations": {f.name: [[x, y] for x, y in f.offsets] for f in mission.formations},
         "inputs": {i.name: list(i.domain) for i in mission.inputs},

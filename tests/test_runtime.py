@@ -38,7 +38,8 @@ def paper(tmp_path_factory: pytest.TempPathFactory) -> ModuleType:
 def test_module_level_names(paper: ModuleType) -> None:
     m = paper.MISSION
     assert set(m) >= {"name", "grid", "regions", "formations", "inputs", "start", "params"}
-    assert m["grid"] == {"columns": 5, "rows": 5, "cell": 1.0}
+    columns, rows, cell = m["grid"]  # the contract's (columns, rows, cell)
+    assert (columns, rows, cell) == (5, 5, 1.0)
     assert m["regions"]["home"] == [[0, 0]]
     assert m["formations"]["triangle"] == [[0.0, 0.3], [-0.26, -0.15], [0.26, -0.15]]
     assert m["inputs"] == {"battery": [False, True]}

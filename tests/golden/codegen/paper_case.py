@@ -35,7 +35,7 @@ SOURCE_SHA256 = "13072d650fcb85dac0b815294b9cc86a7f5088e7a679d2f85cabd8ae52467e3
 
 MISSION = {
     "name": "paper_case",
-    "grid": {"columns": 5, "rows": 5, "cell": 1.0},
+    "grid": (5, 5, 1.0),
     "regions": {
         "obstacle": [[0, 1], [0, 3], [1, 1], [1, 3], [2, 1], [3, 1], [3, 2]],
         "home": [[0, 0]],
