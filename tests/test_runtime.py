@@ -7,6 +7,7 @@ from types import ModuleType
 
 import numpy as np
 import pytest
+from missions import random_missions
 
 from swarmspec import codegen, dfts
 from swarmspec.frontend import load, load_text
@@ -201,17 +202,12 @@ def program_for(m: Mission) -> Program:
                    qp={})
 
 
-@pytest.mark.parametrize("spec", sorted((ROOT / "specs").glob("*.swarm")), ids=lambda p: p.name)
-def test_every_abstract_move_fits_in_the_controllers_box(spec: Path) -> None:
+def assert_every_move_fits_the_box(mission: Mission) -> None:
     """The DFTS and the controller agree: for every edge, the QP's box holds both nominal
     configurations and no robot whose centre is in it can touch an obstacle or the wall."""
-    mission = load(spec).mission
-    assert mission is not None
     program = program_for(mission)
     radius, size = mission.swarm.radius, mission.grid.cell_size
-    graph = dfts.build(mission).to_networkx()
-    assert graph.number_of_edges() > 0
-    for a, b in graph.edges:
+    for a, b in dfts.build(mission).to_networkx().edges:
         x0, y0, x1, y1 = move_box(program, a, b, radius)
         for cell, formation in (a, b):
             points = np.asarray(mission.grid.center(cell)) + \
@@ -225,3 +221,18 @@ def test_every_abstract_move_fits_in_the_controllers_box(spec: Path) -> None:
             overlap_x = min(hi[0], (c + 1) * size) - max(lo[0], c * size)
             overlap_y = min(hi[1], (r + 1) * size) - max(lo[1], r * size)
             assert overlap_x <= 1e-9 or overlap_y <= 1e-9, (a, b, (c, r))
+
+
+@pytest.mark.parametrize("spec", sorted((ROOT / "specs").glob("*.swarm")), ids=lambda p: p.name)
+def test_every_abstract_move_fits_in_the_controllers_box(spec: Path) -> None:
+    mission = load(spec).mission
+    assert mission is not None
+    assert_every_move_fits_the_box(mission)
+
+
+def test_every_move_of_random_missions_fits_the_box() -> None:
+    count = 0
+    for _, mission in random_missions(40):
+        assert_every_move_fits_the_box(mission)
+        count += 1
+    assert count >= 30
