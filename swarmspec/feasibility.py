@@ -148,8 +148,9 @@ def prune(mission: Mission, d: Dfts) -> tuple[Dfts, Pruned]:
                 a, b = _ends(d, kind, f, k, c, r)
                 kept[c, r] = sim.settles(a, b, move_box(sim.program, a, b, sim.params.radius))
         arrays[kind][f, k] = kept
-        removed += [_ends(d, kind, f, k, c, r) for c, r in zip(*np.nonzero(cells & ~kept),
-                                                              strict=True)]
+        dropped = np.nonzero(cells & ~kept)
+        removed += [_ends(d, kind, f, k, c, r)
+                    for c, r in zip(dropped[0].tolist(), dropped[1].tolist(), strict=True)]
     pruned = replace(d, moves=moves, switches=switches)
     return pruned, Pruned(tuple(sorted(removed)), sim.runs)
 

@@ -10,9 +10,10 @@ import pytest
 from missions import random_missions
 
 from swarmspec import codegen, dfts
+from swarmspec.feasibility import map_program
 from swarmspec.frontend import load, load_text
 from swarmspec.mission import Mission
-from swarmspec.runtime import Program, move_box
+from swarmspec.runtime import move_box
 from swarmspec.simulate import load_module
 from swarmspec.synth import synthesize
 
@@ -191,21 +192,10 @@ def test_enum_inputs_and_other_solvers(tmp_path: Path) -> None:
         ctl.step(x, {"battery": True, "mode": "dance"})
 
 
-def program_for(m: Mission) -> Program:
-    """A runtime Program with the mission's map and formations (no strategy needed)."""
-    return Program(name=m.name, columns=m.grid.columns, rows=m.grid.rows,
-                   cell_size=m.grid.cell_size, obstacles=m.grid.obstacles,
-                   formation_names=m.formation_names,
-                   formation_offsets=tuple(f.offsets for f in m.formations),
-                   input_names=(), input_domains=(), valuations=((),), outputs=(),
-                   successors=(), initial=(), start_cells=m.start.cells, start_formation=0,
-                   qp={})
-
-
 def assert_every_move_fits_the_box(mission: Mission) -> None:
     """The DFTS and the controller agree: for every edge, the QP's box holds both nominal
     configurations and no robot whose centre is in it can touch an obstacle or the wall."""
-    program = program_for(mission)
+    program = map_program(mission)
     radius, size = mission.swarm.radius, mission.grid.cell_size
     for a, b in dfts.build(mission).to_networkx().edges:
         x0, y0, x1, y1 = move_box(program, a, b, radius)
