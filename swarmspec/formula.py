@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, replace
+from typing import Any
 
 from swarmspec.diagnostics import Span
 
@@ -134,6 +135,31 @@ def depth(f: Formula) -> int:
         deepest = max(deepest, d)
         stack.extend((child, d + 1) for child in children(node))
     return deepest
+
+
+def fold(f: Formula, leaf: Callable[[Atom | Compare, bool], Any], const: Callable[[bool], Any],
+         iff: Callable[[Any, Any], Any], primed: bool = False) -> Any:
+    """Evaluate a state or safety formula in an algebra with `~`, `&` and `|` (numpy boolean
+    arrays, BDDs): `leaf(atom, primed)` gives each atom, `primed` meaning under `next`."""
+    if isinstance(f, Const):
+        return const(f.value)
+    if isinstance(f, (Atom, Compare)):
+        return leaf(f, primed)
+    if isinstance(f, Not):
+        return ~fold(f.operand, leaf, const, iff, primed)
+    if isinstance(f, Next):
+        return fold(f.operand, leaf, const, iff, True)
+    if isinstance(f, (Always, Eventually)):
+        raise ValueError("temporal operator left in a clause body")
+    a = fold(f.left, leaf, const, iff, primed)
+    b = fold(f.right, leaf, const, iff, primed)
+    if isinstance(f, And):
+        return a & b
+    if isinstance(f, Or):
+        return a | b
+    if isinstance(f, Implies):
+        return ~a | b
+    return iff(a, b)
 
 
 def has_temporal(f: Formula) -> bool:

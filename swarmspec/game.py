@@ -228,36 +228,24 @@ class Compiler:
         return self._regions[key]
 
     def compile(self, f: fm.Formula, primed: bool = False) -> Any:
+        """The BDD of a state or safety formula (primed atoms under `next`)."""
+        return fm.fold(f, self.atom, lambda v: self.aut.true if v else self.aut.false,
+                       lambda a, b: a.equiv(b), primed)
+
+    def atom(self, f: fm.Atom | fm.Compare, primed: bool) -> Any:
         p = "'" if primed else ""
-        if isinstance(f, fm.Const):
-            return self.aut.true if f.value else self.aut.false
-        if isinstance(f, fm.Atom):
-            if f.kind == "region":
-                return self.region(f.name, primed)
-            if f.kind == "formation":
-                return eq_const(self.aut, F + p, self.mission.formation_names.index(f.name))
-            if f.kind == "input":
-                return self.aut.bdd.var(input_var(self._inputs[f.name]) + p)
-            raise ValueError(f"unresolved atom '{f.name}'")
         if isinstance(f, fm.Compare):
             k = self._inputs[f.name]
             value = self.mission.inputs[k].domain.index(f.value)
             u = eq_const(self.aut, input_var(k) + p, value)
             return u if f.op == "==" else ~u
-        if isinstance(f, fm.Not):
-            return ~self.compile(f.operand, primed)
-        if isinstance(f, fm.Next):
-            return self.compile(f.operand, True)
-        if isinstance(f, (fm.Always, fm.Eventually)):
-            raise ValueError("temporal operator left in a clause body")
-        a, b = self.compile(f.left, primed), self.compile(f.right, primed)
-        if isinstance(f, fm.And):
-            return a & b
-        if isinstance(f, fm.Or):
-            return a | b
-        if isinstance(f, fm.Implies):
-            return ~a | b
-        return a.equiv(b)
+        if f.kind == "region":
+            return self.region(f.name, primed)
+        if f.kind == "formation":
+            return eq_const(self.aut, F + p, self.mission.formation_names.index(f.name))
+        if f.kind == "input":
+            return self.aut.bdd.var(input_var(self._inputs[f.name]) + p)
+        raise ValueError(f"unresolved atom '{f.name}'")
 
 
 def dfts_relation(aut: Any, dfts: Dfts) -> tuple[Any, Any]:

@@ -60,24 +60,7 @@ Leaf = Callable[[fm.Atom | fm.Compare, bool], np.ndarray]
 
 def evaluate(f: fm.Formula, leaf: Leaf, primed: bool = False) -> np.ndarray:
     """Evaluate a formula over numpy arrays; `leaf(atom, primed)` gives each atom."""
-    if isinstance(f, fm.Const):
-        return np.array(f.value)
-    if isinstance(f, (fm.Atom, fm.Compare)):
-        return leaf(f, primed)
-    if isinstance(f, fm.Not):
-        return ~evaluate(f.operand, leaf, primed)
-    if isinstance(f, fm.Next):
-        return evaluate(f.operand, leaf, True)
-    if isinstance(f, (fm.Always, fm.Eventually)):
-        raise ValueError("temporal operator left in a clause body")
-    a, b = evaluate(f.left, leaf, primed), evaluate(f.right, leaf, primed)
-    if isinstance(f, fm.And):
-        return a & b
-    if isinstance(f, fm.Or):
-        return a | b
-    if isinstance(f, fm.Implies):
-        return ~a | b
-    return a == b
+    return np.asarray(fm.fold(f, leaf, np.array, np.equal, primed))
 
 
 class ExplicitGame:
