@@ -15,8 +15,8 @@ from contextlib import AbstractContextManager, nullcontext
 from pathlib import Path
 from typing import Any
 
-from swarmspec import compiler, monitor, record
-from swarmspec.frontend import SourceError, load
+from swarmspec import cli, compiler, monitor, record
+from swarmspec.cli import EXIT_CANNOT_RUN, EXIT_ERRORS, EXIT_OK, front_end
 from swarmspec.mission import Mission
 from swarmspec.simulate import (
     Environment,
@@ -28,7 +28,6 @@ from swarmspec.simulate import (
 )
 from swarmspec.synth import synthesize
 
-EXIT_OK, EXIT_ERRORS, EXIT_CANNOT_RUN = 0, 1, 2
 CACHE = Path("build") / "cache"
 
 
@@ -59,15 +58,12 @@ def _progress(duration: float) -> AbstractContextManager[Callable[[float], None]
 
 
 def _mission(path: str) -> Mission | int:
-    try:
-        result = load(path)
-    except SourceError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return EXIT_CANNOT_RUN
-    if result.mission is None:
-        print(f"{path}: the mission has errors; run 'swarmspec lint {path}'", file=sys.stderr)
-        return EXIT_ERRORS
-    return result.mission
+    """The mission, or (its diagnostics printed) the exit code to stop with."""
+    outcome = front_end(path)
+    if isinstance(outcome, int):
+        return outcome
+    assert outcome.mission is not None
+    return outcome.mission
 
 
 def _environment(args: argparse.Namespace, mission: Mission) -> Environment | int:
@@ -147,8 +143,6 @@ def _scenario_for(path: Path) -> Path | None:
 
 def demo_command(args: argparse.Namespace) -> int:
     """lint -> check -> compile -> simulate -> monitor -> figures, narrated."""
-    from swarmspec import cli
-
     path = Path(args.file)
     steps: list[tuple[str, list[str]]] = [
         ("lint", ["lint", args.file]),
