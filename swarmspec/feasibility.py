@@ -32,7 +32,7 @@ from swarmspec import dfts as dfts_mod
 from swarmspec.dfts import DIRECTIONS, Dfts
 from swarmspec.mission import Mission
 from swarmspec.refine.qp import FormationQp, QpParams, reached
-from swarmspec.runtime import Box, Program, disc_bounds, move_box
+from swarmspec.runtime import Box, Program, move_box
 
 DT = 0.02
 """Time step of the check [s]: the barriers are exact in discrete time up to 1/max_barrier_rate."""
@@ -101,12 +101,6 @@ class _Simulator:
             x = x + DT * result.u
         return False
 
-    def tightest_box(self, a: State, b: State) -> Box:
-        p, r = self.program, self.params.radius
-        points = np.vstack([np.asarray(p.center(cell)) + p.offsets(f) for cell, f in (a, b)])
-        x0, y0, x1, y1 = disc_bounds(points, r)
-        return (x0 + r, y0 + r, x1 - r, y1 - r)
-
 
 def _kinds(d: Dfts) -> list[tuple[str, int, int, np.ndarray]]:
     """(array name, f, d-or-g, cells) for every kind of non-stay move present."""
@@ -138,7 +132,7 @@ def prune(mission: Mission, d: Dfts) -> tuple[Dfts, Pruned]:
     for kind, f, k, cells in _kinds(d):
         cs, rs = np.nonzero(cells)
         a, b = _ends(d, kind, f, k, int(cs[0]), int(rs[0]))
-        if sim.settles(a, b, sim.tightest_box(a, b)):
+        if sim.settles(a, b, move_box(sim.program, a, b, sim.params.radius, grow=False)):
             continue
         if not sim.settles(a, b, None):  # fails even with no obstacle at all
             kept = np.zeros_like(cells)

@@ -798,18 +798,21 @@ class Program:
 
 
 def move_box(program: Program, a: tuple[tuple[int, int], str], b: tuple[tuple[int, int], str],
-             radius: float) -> Box:
+             radius: float, grow: bool = True) -> Box:
     """The box the QP keeps robot centres in while the swarm goes from state a to state b.
 
     It is the bounding box of every robot's disc in both nominal configurations, grown by up
-    to one cell on each side into free space, then shrunk by `radius`. The transition system
-    has the move a -> b only if that bounding box is obstacle-free (docs/semantics.md), so the
-    nominal robot positions at both ends always lie inside.
+    to one cell on each side into free space (unless `grow` is False), then shrunk by
+    `radius`. The transition system has the move a -> b only if that bounding box is
+    obstacle-free (docs/semantics.md), so the nominal robot positions at both ends always lie
+    inside.
     """
     points = np.vstack([np.asarray(program.center(cell)) + program.offsets(formation)
                         for cell, formation in (a, b)])
-    x0, y0, x1, y1 = grow_box(program.is_free, disc_bounds(points, radius), program.cell_size,
-                              program.cell_size)
+    x0, y0, x1, y1 = disc_bounds(points, radius)
+    if grow:
+        x0, y0, x1, y1 = grow_box(program.is_free, (x0, y0, x1, y1), program.cell_size,
+                                  program.cell_size)
     return (x0 + radius, y0 + radius, x1 - radius, y1 - radius)
 
 
