@@ -315,10 +315,10 @@ def test_summary_counts_failures_and_prints_commands_that_repeat_them(
 def test_campaign_command_end_to_end(tmp_path: Path, repo_root: Path,
                                      capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "c"
-    code = main(["campaign", PAPER, "specs/corridor.swarm", "--runs", "2", "--duration", "2",
+    code = main(["campaign", PAPER, "specs/corridor.swarm", "--runs", "2", "--duration", "4",
                  "--workers", "0", "--perturb", "noise=0,0.02", "--out", str(out)])
     printed = capsys.readouterr().out
-    assert code == 1  # noise of 2 cm breaks the paper case
+    assert code == 1  # noise of 2 cm breaks the paper case (the switch to horizon at 2.4 s)
     assert "2 mission(s) x 2 perturbation point(s) x 2 run(s) = 8 runs" in printed
     assert "repeat one alone with" in printed and "--perturb noise=0.02" in printed
     assert {p.name for p in out.iterdir()} == {FILE, "summary.json", "summary.txt",

@@ -24,6 +24,12 @@ def test_there_are_specs() -> None:
     assert len(SPECS) >= 4
 
 
+def test_readme_shows_the_paper_case_as_written() -> None:
+    spec = (ROOT / "specs" / "paper_case.swarm").read_text("utf-8")
+    body = spec[spec.index("mission paper_case"):]
+    assert f"```\n{body}```\n" in (ROOT / "README.md").read_text("utf-8")
+
+
 @pytest.mark.parametrize("spec", [*SPECS, CONTRACT_EXAMPLE], ids=lambda p: p.name)
 def test_spec_compiles_runs_isolated_and_passes_the_monitor(spec: Path, tmp_path: Path,
                                                            capsys: pytest.CaptureFixture[str]

@@ -11,7 +11,14 @@ from swarmspec.frontend import load_text
 from swarmspec.viz import plots
 from swarmspec.viz.animation import animate
 from swarmspec.viz.figures import figures
-from swarmspec.viz.paper_figures import FIG3, fig3_trajectory, plot_fig3, plot_waypoint
+from swarmspec.viz.paper_figures import (
+    FIG3,
+    certified_distance,
+    fig3_report,
+    fig3_trajectory,
+    plot_fig3,
+    plot_waypoint,
+)
 
 
 @pytest.fixture(scope="module")
@@ -118,10 +125,19 @@ def test_plot_waypoint(tmp_path):
 def test_fig3_with_the_qp(tmp_path):
     pytest.importorskip("casadi")
     try:
-        times, traj, reached = fig3_trajectory()
+        run = fig3_trajectory()
     except ImportError as exc:  # the QP module is being developed elsewhere
         pytest.skip(f"refine.qp not usable: {exc}")
-    assert reached and times[-1] <= FIG3["settle_time"]
+    times, traj = run.times, run.positions
+    assert run.reached and times[-1] <= FIG3["settle_time"]
+    # O is farther than the certificate reaches: the first steps run with delta1 > 0
+    assert len(run.certified) == len(times) - 1 and 0 < run.certified.mean() < 1
+    assert (run.delta1[~run.certified] > 0).all() and (run.delta1[run.certified] <= 1e-6).all()
+    assert 0 < run.uncertified_until < times[-1]
+    assert certified_distance(run.params) < np.linalg.norm(np.subtract(FIG3["waypoint"],
+                                                                       FIG3["start"]))
+    near = fig3_trajectory(start=(3.3, 3.0))  # 1.5 m away: inside the certificate
+    assert near.reached and near.certified.all(), fig3_report(near)
     centre, radius = np.array(FIG3["obstacle"]), FIG3["obstacle_radius"]
     assert np.linalg.norm(traj - centre, axis=2).min() >= radius + FIG3["robot_radius"] \
         - 1e-2

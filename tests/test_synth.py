@@ -12,6 +12,7 @@ from missions import random_missions
 from strategy_verifier import verify, verify_walks
 
 from swarmspec import synthesis as synth
+from swarmspec.abstraction.dfts import build as build_dfts
 from swarmspec.controller.program import NOT_ADMISSIBLE, choice_index, choice_ref
 from swarmspec.frontend import load, load_text
 
@@ -249,3 +250,70 @@ def test_both_engines_give_the_same_strategy_on_random_missions():
         b = synth.synthesize(m, backend="explicit")
         assert a.realizable == b.realizable, seed
         assert a.strategy == b.strategy, seed
+
+
+def _blocked(m, cell) -> bool:
+    return not m.grid.contains(cell) or cell in m.grid.obstacles
+
+
+def _passages(m) -> tuple[set, set]:
+    """Free cells blocked above and below (horizontal passages), and free cells blocked
+    left and right (columns), read off the map."""
+    free = [(x, y) for x in range(m.grid.columns) for y in range(m.grid.rows)
+            if not _blocked(m, (x, y))]
+    across = {(x, y) for x, y in free if _blocked(m, (x, y - 1)) and _blocked(m, (x, y + 1))}
+    up = {(x, y) for x, y in free if _blocked(m, (x - 1, y)) and _blocked(m, (x + 1, y))}
+    return across, up
+
+
+def _route(m, s, values, until) -> list[tuple]:
+    """The strategy's abstract states from its start with the inputs held at `values`,
+    up to the first state that satisfies `until` (no input ever changes)."""
+    v = s.valuation(values)
+    node = s.initial_node(m.start.cells[0], v)
+    route = [s.outputs[node]]
+    while not until(route[-1]):
+        node = s.next_node(node, v, v)
+        assert node >= 0 and len(route) < 100, route
+        route.append(s.outputs[node])
+    return route
+
+
+def _at_goal_in_triangle(m):
+    return lambda state: "goal" in m.regions_of(state[0]) and state[1] == "triangle"
+
+
+@pytest.mark.parametrize("path", ["specs/paper_case.swarm", "specs/paper_case_strict.swarm"])
+def test_paper_formations_fit_by_geometry(path):
+    """On the authors' map, with no `only` rule, only horizon fits the horizontal passages
+    (vertical and triangle are too tall), the triangle fits only beside the goal, and the
+    strategy's route from home to the goal flies the passages in horizon."""
+    m = _mission(path)
+    assert m.only == ()
+    across, up = _passages(m)
+    assert across == {(1, 0), (2, 0), (3, 0), (1, 4)}
+    assert up == {(0, 1), (0, 2), (0, 3), (4, 1)}
+    dfts = build_dfts(m)
+    for cell in across:
+        assert [f for f in m.formation_names if dfts.has_state(cell, f)] == ["horizon"]
+    assert {c for c, f in dfts.states() if f == "triangle"} == {(3, 2), (3, 3)}
+    route = _route(m, synth.synthesize(m).strategy, {"battery": True}, _at_goal_in_triangle(m))
+    assert route[0] == ((0, 0), "vertical") and {c for c, _ in route} & across, route
+    assert all(f == "horizon" for c, f in route if c in across), route
+
+
+def test_paper_route_climbs_the_column_in_vertical():
+    """The paper's narrative (Sec. IV, Fig. 1 (a)-(c)): from home the swarm climbs a column
+    in vertical, turns right and passes the short horizontal passage in horizon, and takes
+    the triangle at the goal. Horizon fits the columns too (it must, to fit home), so the
+    vertical there is the synthesized strategy's choice, not the file's."""
+    m = _mission("specs/paper_case.swarm")
+    across, up = _passages(m)
+    route = _route(m, synth.synthesize(m).strategy, {"battery": True}, _at_goal_in_triangle(m))
+    cells = [c for c, _ in route]
+    assert {c for c in cells if c in up} and {c for c in cells if c in across}, route
+    # every move into a column cell is flown in vertical (it may switch at the column's top)
+    moves = [b for a, b in zip(route, route[1:], strict=False) if a[0] != b[0]]
+    assert all(f == "vertical" for c, f in moves if c in up), route
+    assert all(f == "horizon" for c, f in route if c in across), route
+    assert route[-1] == ((3, 3), "triangle")

@@ -17,9 +17,11 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
 
 
 def run(args: argparse.Namespace) -> int:
-    from swarmspec.viz.paper_figures import plot_fig3
+    from swarmspec.viz.paper_figures import fig3_report, fig3_trajectory, plot_fig3
 
     out = Path(args.out) if args.out else locations.runs_dir()
-    path = plot_fig3(out / "waypoint.png")
+    run_ = fig3_trajectory()
+    path = plot_fig3(out / "waypoint.png", run_)
     print(f"wrote {path} (the paper's Fig. 3: one waypoint past an obstacle within T_ud)")
+    print(fig3_report(run_))
     return EXIT_OK

@@ -21,6 +21,7 @@ from typing import Any
 import jinja2
 
 from swarmspec import __version__
+from swarmspec.controller.params import QP_SOLVERS
 from swarmspec.mission import Mission
 from swarmspec.synthesis.strategy import ENTERED, NEW, NOT_ADMISSIBLE, Strategy
 
@@ -221,6 +222,7 @@ def render_module(mission: Mission, strategy: Strategy, *, module_name: str,
         "not_admissible": NOT_ADMISSIBLE,
         "entered": ENTERED,
         "new": NEW,
+        "qp_solvers": QP_SOLVERS,  # the ones QpParams.validate accepts
     }
     return _environment().get_template("controller.py.j2").render(**context)
 

@@ -2,7 +2,7 @@
 
   plot_map(ax, mission)            the workspace in the paper's colours (Fig. 1 background)
   plot_run(mission, run, path)     trajectories and formation snapshots
-  plot_strip(mission, run, path)   Fig. 1: the run in time panels, inputs in the captions
+  plot_strip(mission, run, path)   Fig. 1: time panels, what the inputs did in each caption
   plot_abstract(mission, run, path)  Fig. 2: one grid plane per formation, the abstract run
   (`figures.py` draws all of these for one run, and the GIF of `animation.py`)
 
@@ -265,6 +265,30 @@ def inputs_text(run: Run, sample: int) -> str:
     return ", ".join(f'"{n}": {v}' for n, v in zip(run.input_names, values, strict=True))
 
 
+def _value_text(value: object) -> str:
+    return str(value).lower() if isinstance(value, bool) else str(value)
+
+
+def inputs_over(run: Run, a: int, b: int) -> str:
+    """What the inputs did over samples a..b-1 (b starts the next panel), one clause per
+    input: 'battery: true' or 'battery: true -> false at 14.0 s'."""
+    if not run.input_names:
+        return "no inputs"
+    last = max(a, b - 1)
+    index = run.valuation_index[a: last + 1]
+    changes = [a + int(k) + 1 for k in np.flatnonzero(np.diff(index))]
+    clauses = []
+    for i, name in enumerate(run.input_names):
+        text = _value_text(run.valuations[int(index[0])][i])
+        for k in changes:
+            before = run.valuations[int(run.valuation_index[k - 1])][i]
+            after = run.valuations[int(run.valuation_index[k])][i]
+            if after != before:
+                text += f" -> {_value_text(after)} at {run.times[k]:.1f} s"
+        clauses.append(f"{name}: {text}")
+    return ", ".join(clauses)
+
+
 def _moves(run: Run) -> int:
     word = run.word
     return sum(1 for a, b in zip(word, word[1:], strict=False)
@@ -365,7 +389,7 @@ def strip_bounds(run: Run, panels: int = 5) -> list[tuple[int, int]]:
 
 def plot_strip(mission: Mission, run: Run, path: str | Path, panels: int = 5) -> Path:
     """Fig. 1: the run split in time; each panel shows its trajectory segment, the
-    formation at its end, and the input values in its caption."""
+    formation at its end, and in its caption what the inputs did over it."""
     bounds = strip_bounds(run, panels)
     count = len(bounds)
     aspect = mission.grid.height / mission.grid.width
@@ -380,7 +404,7 @@ def plot_strip(mission: Mission, run: Run, path: str | Path, panels: int = 5) ->
         draw_swarm(ax, run.positions[b], mission.params.radius, order=slot_order(run, b))
         target = run.formation_names[int(run.target_formations[max(a, b - 1)])]
         ax.set_title(f"t = {run.times[a]:.1f}–{run.times[b]:.1f} s, {target}", fontsize=9)
-        caption = inputs_text(run, max(a, b - 1))  # b is the first sample of the next panel
+        caption = inputs_over(run, a, b)
         ax.set_xlabel(f"x [m]\n({chr(ord('a') + p)}) {caption}", fontsize=9)
         if p:
             ax.set_ylabel("")
