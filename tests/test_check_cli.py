@@ -22,14 +22,14 @@ def test_check_paper_case_realizable(capsys):
     assert main(["check", "specs/paper_case.swarm"]) == 0
     out = capsys.readouterr().out
     assert "specs/paper_case.swarm: realizable (omega back end)" in out
-    # 18 free cells x 3 formations, less the `only` rules; all 208 geometric edges: the
-    # controller carries every one out from its worst-case starts, the triangle -> vertical
-    # switches included (the apex takes the column's top slot: docs/semantics.md)
-    assert "transition system: 44 states, 208 edges" in out
+    # the authors' map, no `only` rule: horizon fits all 20 free cells, vertical the 12 not
+    # under an obstacle or the top edge, the triangle the 2 beside the goal; all 140
+    # geometric edges: the controller carries every one out from its worst-case starts
+    assert "transition system: 34 states, 140 edges" in out
     assert "moves dropped" not in out
     # issue 11: the switches that re-assign robots to slots, and those only that carries out
-    assert "52 formation switches re-assign robots to slots; 0 of them" in out
-    assert "strategy: 23 nodes" in out
+    assert "8 formation switches re-assign robots to slots; 0 of them" in out
+    assert "strategy: 29 nodes" in out
     assert "cross-check with the explicit game: agreed" in out
     assert "fixpoint" in out
 
@@ -74,7 +74,7 @@ def test_graph_dfts_json_is_stable(capsys):
     assert main(["graph", "specs/paper_case.swarm", "--what", "dfts", "--format", "json"]) == 0
     assert capsys.readouterr().out == first
     data = json.loads(first)["result"]["graph"]
-    assert data["kind"] == "dfts" and len(data["states"]) == 44 and len(data["edges"]) == 208
+    assert data["kind"] == "dfts" and len(data["states"]) == 34 and len(data["edges"]) == 140
     assert data["states"][0] == {"id": 0, "cell": [0, 0], "formation": "horizon",
                                  "center": [0.5, 0.5], "labels": ["home", "horizon"]}
 
@@ -85,7 +85,7 @@ def test_graph_strategy_dot(capsys, tmp_path):
     text = out.read_text()
     assert text.startswith('digraph "strategy paper_case" {')
     assert 'n0 [label="0: (0,0) vertical\\ngoal 0", peripheries=2];' in text
-    assert "n1 -> n2 [label=\"battery=False & battery'=True | battery=True\"];" in text
+    assert "n1 -> n2 [label=\"battery=False & battery'=False | battery=True\"];" in text
 
 
 def test_graph_strategy_of_unrealizable(capsys):

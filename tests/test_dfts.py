@@ -103,8 +103,26 @@ guarantee always eventually true
     assert d.num_states == 3 * (256 * 256 - len(m.grid.obstacles))
 
 
-def test_paper_case_map_forces_corridor_and_shaft_formations():
+def test_paper_case_formations_fit_by_geometry():
+    """The authors' map, no `only` rule: horizon fits every free cell, vertical (its top
+    robot 0.55 m above the centroid) none under an obstacle or the top edge, the triangle
+    (1.3 m square) only the two cells beside the goal."""
     m = load("specs/paper_case.swarm").mission
+    d = dfts.build(m)
+    free = [(c, r) for c in range(5) for r in range(5) if (c, r) not in m.grid.obstacles]
+    assert {c for c, f in d.states() if f == "horizon"} == set(free)
+    assert {c for c, f in d.states() if f == "vertical"} == {
+        c for c in free if c[1] < 4 and (c[0], c[1] + 1) not in m.grid.obstacles}
+    assert {c for c, f in d.states() if f == "triangle"} == {(3, 2), (3, 3)}
+    assert d.num_states == 20 + 12 + 2
+    assert d.has_edge(((0, 0), "vertical"), ((0, 0), "horizon"))
+    assert d.has_edge(((4, 0), "horizon"), ((4, 0), "vertical"))
+    assert d.has_edge(((3, 3), "horizon"), ((3, 3), "triangle"))
+    assert not d.has_edge(((0, 0), "vertical"), ((1, 0), "vertical"))
+
+
+def test_corridor_shaft_map_forces_corridor_and_shaft_formations():
+    m = load("specs/corridor_shaft.swarm").mission
     d = dfts.build(m)
     assert d.num_states == 18 * 3 - 3 * 2 - 2 * 2  # free cells x formations, less `only`
     assert [f for f in m.formation_names if d.has_state((2, 0), f)] == ["horizon"]

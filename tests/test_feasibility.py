@@ -131,7 +131,7 @@ def test_the_box_shortcut_is_the_boxed_simulation() -> None:
 def test_random_arrivals_do_no_worse_than_the_worst_starts() -> None:
     """Arrivals drawn at random from the set the controller accepts arrive within the time
     the worst-case starts took (plus a sample step)."""
-    mission = load(ROOT / "specs" / "paper_case.swarm").mission
+    mission = load(ROOT / "specs" / "corridor_shaft.swarm").mission  # the first paper map
     assert mission is not None
     checker = MoveChecker(mission)
     rng = np.random.default_rng(10)

@@ -207,5 +207,5 @@ def test_verbose_lint_says_which_gr1_class_each_clause_is(
         repo_root: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["lint", "-v", "specs/paper_case.swarm"]) == 0
     out = capsys.readouterr().out
-    assert "line 48: assume (safety): always (!battery & home -> next battery)" in out
-    assert "line 52: guarantee (liveness): always eventually (goal & triangle)" in out
+    assert "line 54: assume (safety): always (!battery & home -> next battery)" in out
+    assert "line 58: guarantee (liveness): always eventually (goal & triangle)" in out

@@ -29,6 +29,7 @@ from swarmspec.frontend.formatter import format_text
 ROOT = Path(__file__).resolve().parent.parent
 SERVER = [str(Path(sys.executable).with_name("swarmspec")), "lsp", "--stdio"]
 PAPER = (ROOT / "specs" / "paper_case.swarm").read_text("utf-8")
+SHAFT = (ROOT / "specs" / "corridor_shaft.swarm").read_text("utf-8")  # regions, `only` rules
 WAREHOUSE = (ROOT / "specs" / "warehouse.swarm").read_text("utf-8")
 TIMEOUT = 60.0  # a busy machine; each wait normally takes milliseconds
 
@@ -138,21 +139,21 @@ async def test_diagnostics_on_open_are_those_of_lint(client: LanguageClient,
 
 @pytest.mark.asyncio
 async def test_diagnostics_follow_changes(client: LanguageClient, tmp_path: Path) -> None:
-    _, uri = write(tmp_path, PAPER)
-    open_doc(client, uri, PAPER)
+    _, uri = write(tmp_path, SHAFT)
+    open_doc(client, uri, SHAFT)
     await diagnostics(client, uri, lambda ds: [d.code for d in ds] == ["I701"])
-    change_doc(client, uri, PAPER.replace("start home vertical", "start hme vertical"), 2)
+    change_doc(client, uri, SHAFT.replace("start home vertical", "start hme vertical"), 2)
     published = await diagnostics(client, uri, lambda ds: any(d.code == "E203" for d in ds))
     e203 = next(d for d in published if d.code == "E203")
-    assert e203.range.start == position(PAPER, "home vertical")
+    assert e203.range.start == position(SHAFT, "home vertical")
     assert e203.message.endswith("help: did you mean 'home'?")
     # No mission while the text has errors: hover answers from the last one, and says so.
     stale = hover_text(await client.text_document_hover_async(types.HoverParams(
-        types.TextDocumentIdentifier(uri), position(PAPER, "only horizon in corridor",
+        types.TextDocumentIdentifier(uri), position(SHAFT, "only horizon in corridor",
                                                     offset=16))))
     assert stale.startswith("region `corridor`: 3 cells")
     assert stale.endswith("*(from the last version of the file without errors)*")
-    change_doc(client, uri, PAPER, 3)
+    change_doc(client, uri, SHAFT, 3)
     await diagnostics(client, uri, lambda ds: [d.code for d in ds] == ["I701"])
 
 
@@ -259,7 +260,7 @@ async def test_definition_references_rename(client: LanguageClient, tmp_path: Pa
 
 @pytest.mark.asyncio
 async def test_completion_in_context(client: LanguageClient, tmp_path: Path) -> None:
-    text = PAPER + "start \nguarantee always eventually (goal & \nguarantee always tr\n"
+    text = SHAFT + "start \nguarantee always eventually (goal & \nguarantee always tr\n"
     text = text.replace("  slack_weight 10\n", "  slack_weight 10\n  \n")
     _, uri = write(tmp_path, text)
     open_doc(client, uri, text)
@@ -322,14 +323,14 @@ async def test_formatting_and_quick_fixes(client: LanguageClient, tmp_path: Path
 
 @pytest.mark.asyncio
 async def test_document_symbols(client: LanguageClient, tmp_path: Path) -> None:
-    _, uri = write(tmp_path, PAPER)
-    open_doc(client, uri, PAPER)
+    _, uri = write(tmp_path, SHAFT)
+    open_doc(client, uri, SHAFT)
     await diagnostics(client, uri)
     found = await client.text_document_document_symbol_async(types.DocumentSymbolParams(
         types.TextDocumentIdentifier(uri)))
     assert found is not None
     names = [s.name for s in found if isinstance(s, types.DocumentSymbol)]
-    assert names[:6] == ["paper_case", "workspace", "map", "legend", "corridor", "shaft"]
+    assert names[:6] == ["corridor_shaft", "workspace", "map", "legend", "corridor", "shaft"]
     legend = next(s for s in found if isinstance(s, types.DocumentSymbol) and s.name == "legend")
     assert [c.name for c in legend.children or ()] == ["home", "goal"]
     assert "guarantee" in names and "control" in names

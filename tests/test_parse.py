@@ -297,13 +297,16 @@ def test_spans_are_one_based_and_end_exclusive() -> None:
     assert (span.line, span.column, span.end_line, span.end_column) == (1, 8, 1, 12)
 
 
-def test_the_paper_case_parses(repo_root: object) -> None:
-    with open("specs/paper_case.swarm", encoding="utf-8") as handle:
+@pytest.mark.parametrize("name, extra", [
+    ("paper_case", set()),  # the authors' map: no region or `only` rule needed
+    ("corridor_shaft", {"RegionStmt", "OnlyStmt"}),
+])
+def test_the_paper_cases_parse(repo_root: object, name: str, extra: set[str]) -> None:
+    with open(f"specs/{name}.swarm", encoding="utf-8") as handle:
         text = handle.read()
     kinds = {type(s).__name__ for s in tree(text).statements}
-    assert kinds == {"MissionStmt", "WorkspaceStmt", "MapStmt", "LegendStmt", "RegionStmt",
-                     "BlockStmt", "FormationStmt", "OnlyStmt", "InputStmt", "StartStmt",
-                     "ClauseStmt"}
+    assert kinds == {"MissionStmt", "WorkspaceStmt", "MapStmt", "LegendStmt", "BlockStmt",
+                     "FormationStmt", "InputStmt", "StartStmt", "ClauseStmt"} | extra
 
 
 # --- syntax errors -------------------------------------------------------------------

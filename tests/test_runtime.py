@@ -45,7 +45,7 @@ def test_module_level_names(paper: ModuleType) -> None:
     columns, rows, cell = m["grid"]  # the contract's (columns, rows, cell)
     assert (columns, rows, cell) == (5, 5, 1.0)
     assert m["regions"]["home"] == [[0, 0]]
-    assert m["formations"]["triangle"] == [[0.0, 0.3], [-0.26, -0.15], [0.26, -0.15]]
+    assert m["formations"]["triangle"] == [[0.0, 0.8], [-0.6, -0.4], [0.6, -0.4]]
     assert m["inputs"] == {"battery": [False, True]}
     text = (ROOT / "specs" / "paper_case.swarm").read_bytes()
     import hashlib
@@ -58,7 +58,7 @@ def test_start_positions_are_the_start_cell_plus_offsets(paper: ModuleType) -> N
     assert ctl.robots == 3
     p0 = ctl.start_positions()
     assert p0.shape == (3, 2)
-    np.testing.assert_allclose(p0, np.array([[0.5, 0.15], [0.5, 0.5], [0.5, 0.85]]))
+    np.testing.assert_allclose(p0, np.array([[0.5, 0.07], [0.5, 0.43], [0.5, 1.0]]))
 
 
 def test_reset_sets_the_initial_state(paper: ModuleType) -> None:
@@ -330,11 +330,12 @@ def test_the_assignment_is_shortest_and_its_paths_do_not_cross(robots: int, seed
     assert slot_assignment(slots[list(shuffled)], slots, shuffled) == shuffled
 
 
-def test_the_triangle_apex_goes_to_the_top_of_the_column(paper: ModuleType) -> None:
-    """Triangle -> vertical at the goal (the battery runs low there, the swarm heads home):
-    the apex (slot 0 of the triangle) takes the column's top slot (2) instead of crossing
-    down to slot 0 between the other two."""
-    ctl = paper.Controller()
+def test_the_triangle_apex_goes_to_the_top_of_the_column(tmp_path: Path) -> None:
+    """Triangle -> vertical at the goal of the corridor-and-shaft map (the battery runs low
+    there, the swarm heads home down the shaft): the apex (slot 0 of the triangle) takes
+    the column's top slot (2) instead of crossing down to slot 0 between the other two."""
+    shaft = build_module(tmp_path, ROOT / "specs" / "corridor_shaft.swarm")
+    ctl = shaft.Controller()
     x = ctl.start_positions()
     battery = True
     ctl.reset(x, {"battery": battery})

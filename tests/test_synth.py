@@ -80,14 +80,18 @@ def test_missing_start_state_is_explained():
     res = synth.synthesize(m)
     assert not res.realizable
     assert res.explanation.kind == "start-missing"
+    assert "the start state (1,0) vertical is not in the transition system: robot 3's disc " \
+        "at (1.50, 1.00) overlaps obstacle cell (1,1)" == res.explanation.message
+    m = _mission("specs/corridor_shaft.swarm")
+    m = dataclasses.replace(m, start=dataclasses.replace(m.start, cells=((1, 0),)))
+    res = synth.synthesize(m)
+    assert res.explanation.kind == "start-missing"
     assert "only horizon may be used in 'corridor'" in res.explanation.message
 
 
 def test_every_start_cell_must_win():
     text = open("specs/paper_case.swarm").read()
-    text = text.replace("region corridor = cells (1,0) (2,0) (3,0)",
-                        "region corridor = cells (1,0) (2,0) (3,0)\n"
-                        "region starts = cells (0,0) (4,4)")
+    text = text.replace("swarm\n", "region starts = cells (0,0) (4,4)\n\nswarm\n", 1)
     ok = synth.synthesize(load_text(text.replace("start home vertical", "start starts horizon"),
                                     "s.swarm").mission)
     assert ok.realizable

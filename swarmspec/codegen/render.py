@@ -87,14 +87,17 @@ def _import_block(sources: Iterable[EmbeddedSource]) -> str:
 
 # --- literals --------------------------------------------------------------------
 
-def literal(value: Any, indent: int = 0) -> str:
-    """Python source for a plain value: one line if it fits, else one item per line."""
+def literal(value: Any, indent: int = 0, head: int = 0) -> str:
+    """Python source for a plain value: one line if it fits (after `head` characters on its
+    line, such as a key, and a comma), else one item per line."""
     flat = _flat(value)
-    if indent + len(flat) <= LINE_LENGTH - 1 or not isinstance(value, (dict, list, tuple)):
+    if indent + head + len(flat) <= LINE_LENGTH - 1 or not isinstance(value,
+                                                                     (dict, list, tuple)):
         return flat
     pad = " " * (indent + 4)
     if isinstance(value, dict):
-        items = [f"{pad}{_flat(k)}: {literal(v, indent + 4)}," for k, v in value.items()]
+        items = [f"{pad}{_flat(k)}: {literal(v, indent + 4, len(_flat(k)) + 2)},"
+                 for k, v in value.items()]
         return "{\n" + "\n".join(items) + "\n" + " " * indent + "}"
     open_, close = ("[", "]") if isinstance(value, list) else ("(", ")")
     items = [f"{pad}{literal(v, indent + 4)}," for v in value]

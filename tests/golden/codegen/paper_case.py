@@ -31,22 +31,20 @@ import numpy as np
 
 SWARMSPEC_VERSION = "0.1.0"
 SOURCE_FILE = "specs/paper_case.swarm"
-SOURCE_SHA256 = "ef2eb688ee5734be89a8359537c48d4888fa69798781b6a88396d1b3242beabb"
+SOURCE_SHA256 = "8cd85a8b5809d2d46593f48baba061dd515056de4279972d046f790f28671db5"
 
 MISSION = {
     "name": "paper_case",
     "grid": (5, 5, 1.0),
     "regions": {
-        "obstacle": [[0, 1], [0, 3], [1, 1], [1, 3], [2, 1], [3, 1], [3, 2]],
+        "obstacle": [[1, 1], [1, 2], [1, 3], [2, 1], [3, 1]],
         "home": [[0, 0]],
         "goal": [[3, 3]],
-        "corridor": [[1, 0], [2, 0], [3, 0]],
-        "shaft": [[4, 1], [4, 2]],
     },
     "formations": {
         "horizon": [[-0.35, 0.0], [0.0, 0.0], [0.35, 0.0]],
-        "vertical": [[0.0, -0.35], [0.0, 0.0], [0.0, 0.35]],
-        "triangle": [[0.0, 0.3], [-0.26, -0.15], [0.26, -0.15]],
+        "vertical": [[0.0, -0.43], [0.0, -0.07], [0.0, 0.5]],
+        "triangle": [[0.0, 0.8], [-0.6, -0.4], [0.6, -0.4]],
     },
     "inputs": {"battery": [False, True]},
     "start": {"cells": [[0, 0]], "formation": "vertical"},
@@ -68,67 +66,73 @@ MISSION = {
 
 # Line of the .swarm file that each formation and clause comes from.
 SOURCE_LINES = {
-    "formation horizon": 37,
-    "formation vertical": 38,
-    "formation triangle": 39,
-    "assume always (!battery & home -> next battery)": 48,
-    "assume always (!battery & !home -> next !battery)": 49,
-    "guarantee always !obstacle": 51,
-    "guarantee always eventually (goal & triangle)": 52,
-    "guarantee always eventually battery": 53,
+    "formation horizon": 46,
+    "formation vertical": 47,
+    "formation triangle": 48,
+    "assume always (!battery & home -> next battery)": 54,
+    "assume always (!battery & !home -> next !battery)": 55,
+    "guarantee always !obstacle": 57,
+    "guarantee always eventually (goal & triangle)": 58,
+    "guarantee always eventually battery": 59,
 }
 
 # --- the map and the formations ----------------------------------------------------------
-OBSTACLES = ((0, 1), (0, 3), (1, 1), (1, 3), (2, 1), (3, 1), (3, 2))
+OBSTACLES = ((1, 1), (1, 2), (1, 3), (2, 1), (3, 1))
 FORMATION_NAMES = ("horizon", "vertical", "triangle")
 FORMATION_OFFSETS = (
     ((-0.35, 0.0), (0.0, 0.0), (0.35, 0.0)),
-    ((0.0, -0.35), (0.0, 0.0), (0.0, 0.35)),
-    ((0.0, 0.3), (-0.26, -0.15), (0.26, -0.15)),
+    ((0.0, -0.43), (0.0, -0.07), (0.0, 0.5)),
+    ((0.0, 0.8), (-0.6, -0.4), (0.6, -0.4)),
 )
 INPUT_NAMES = ("battery",)
 INPUT_DOMAINS = ((False, True),)
 
-# --- the strategy: a Mealy machine with 23 nodes -----------------------------------------
+# --- the strategy: a Mealy machine with 29 nodes -----------------------------------------
 # A reference is a node (>= 0), -1 (NOT_ADMISSIBLE: the inputs break a safety
 # assumption) or a choice: reference -2 - k stands for CHOICES[k].
 # Node -> (column, row, formation index) of the abstract state the swarm steers to.
 OUTPUTS = (
     (0, 0, 1),  # node 0
-    (0, 0, 0),  # node 1
-    (1, 0, 0),  # node 2
-    (2, 0, 0),  # node 3
-    (3, 0, 0),  # node 4
-    (4, 0, 0),  # node 5
-    (4, 0, 1),  # node 6
-    (4, 1, 1),  # node 7
-    (4, 2, 1),  # node 8
-    (4, 3, 1),  # node 9
-    (3, 3, 1),  # node 10
+    (0, 1, 1),  # node 1
+    (0, 2, 1),  # node 2
+    (0, 3, 1),  # node 3
+    (0, 3, 0),  # node 4
+    (0, 4, 0),  # node 5
+    (1, 4, 0),  # node 6
+    (2, 4, 0),  # node 7
+    (3, 4, 0),  # node 8
+    (3, 3, 0),  # node 9
+    (3, 3, 2),  # node 10
     (3, 3, 2),  # node 11
-    (3, 3, 2),  # node 12
-    (4, 3, 2),  # node 13
-    (4, 3, 1),  # node 14
-    (4, 2, 1),  # node 15
-    (4, 1, 1),  # node 16
-    (4, 0, 1),  # node 17
-    (4, 0, 0),  # node 18
-    (3, 0, 0),  # node 19
-    (2, 0, 0),  # node 20
-    (1, 0, 0),  # node 21
-    (0, 0, 0),  # node 22
+    (3, 2, 2),  # node 12
+    (3, 2, 0),  # node 13
+    (4, 2, 0),  # node 14
+    (4, 1, 0),  # node 15
+    (4, 0, 0),  # node 16
+    (3, 0, 0),  # node 17
+    (2, 0, 0),  # node 18
+    (1, 0, 0),  # node 19
+    (0, 0, 0),  # node 20
+    (0, 0, 0),  # node 21
+    (1, 0, 0),  # node 22
+    (2, 0, 0),  # node 23
+    (3, 0, 0),  # node 24
+    (4, 0, 0),  # node 25
+    (4, 1, 0),  # node 26
+    (4, 2, 0),  # node 27
+    (4, 3, 0),  # node 28
 )
 # Node -> the reference its move follows once the swarm has reached it.
 MOVES = (
-    1, -3, -5, -7, -9, -11, -13, -15, -17, -19, -21, -24, -26, -27, -28, -29,  # node 0
-    -30, -31, -32, -33, -34, -35, -36,  # node 16
+    1, -3, -5, -7, -9, -11, -13, -15, -17, -19, -22, -24, -25, -26, -27, -28,  # node 0
+    -29, -30, -31, -32, -33, 22, -34, -36, -38, -40, -42, -44, -17,  # node 16
 )
 # Choice -> (input index, 0: the value the node was entered with / 1: the new
 # value, one reference per value in INPUT_DOMAINS order).
 CHOICES = (
     (0, 1, (-1, 0)),  # choice 0
     (0, 0, (-4, 2)),  # choice 1
-    (0, 1, (-1, 2)),  # choice 2
+    (0, 1, (2, -1)),  # choice 2
     (0, 0, (-6, 3)),  # choice 3
     (0, 1, (3, -1)),  # choice 4
     (0, 0, (-8, 4)),  # choice 5
@@ -143,24 +147,33 @@ CHOICES = (
     (0, 1, (8, -1)),  # choice 14
     (0, 0, (-18, 9)),  # choice 15
     (0, 1, (9, -1)),  # choice 16
-    (0, 0, (-20, 10)),  # choice 17
+    (0, 0, (-20, -21)),  # choice 17
     (0, 1, (10, -1)),  # choice 18
-    (0, 0, (-22, -23)),  # choice 19
-    (0, 1, (11, -1)),  # choice 20
-    (0, 1, (11, 12)),  # choice 21
-    (0, 0, (-25, -23)),  # choice 22
+    (0, 1, (10, 11)),  # choice 19
+    (0, 0, (-23, -21)),  # choice 20
+    (0, 1, (12, -1)),  # choice 21
+    (0, 1, (12, 10)),  # choice 22
     (0, 1, (13, -1)),  # choice 23
-    (0, 1, (13, 11)),  # choice 24
-    (0, 1, (14, -1)),  # choice 25
-    (0, 1, (15, -1)),  # choice 26
-    (0, 1, (16, -1)),  # choice 27
-    (0, 1, (17, -1)),  # choice 28
-    (0, 1, (18, -1)),  # choice 29
-    (0, 1, (19, -1)),  # choice 30
-    (0, 1, (20, -1)),  # choice 31
-    (0, 1, (21, -1)),  # choice 32
-    (0, 1, (22, -1)),  # choice 33
-    (0, 1, (-1, 1)),  # choice 34
+    (0, 1, (14, -1)),  # choice 24
+    (0, 1, (15, -1)),  # choice 25
+    (0, 1, (16, -1)),  # choice 26
+    (0, 1, (17, -1)),  # choice 27
+    (0, 1, (18, -1)),  # choice 28
+    (0, 1, (19, -1)),  # choice 29
+    (0, 1, (20, -1)),  # choice 30
+    (0, 1, (-1, 21)),  # choice 31
+    (0, 0, (-35, 23)),  # choice 32
+    (0, 1, (23, -1)),  # choice 33
+    (0, 0, (-37, 24)),  # choice 34
+    (0, 1, (24, -1)),  # choice 35
+    (0, 0, (-39, 25)),  # choice 36
+    (0, 1, (25, -1)),  # choice 37
+    (0, 0, (-41, 26)),  # choice 38
+    (0, 1, (26, -1)),  # choice 39
+    (0, 0, (-43, 27)),  # choice 40
+    (0, 1, (27, -1)),  # choice 41
+    (0, 0, (-45, 28)),  # choice 42
+    (0, 1, (28, -1)),  # choice 43
 )
 # (column, row, reference over the initial inputs) per start cell.
 STARTS = ((0, 0, -2),)
@@ -1561,7 +1574,8 @@ PROGRAM = Program(
 
 class Controller(SwarmController):
     """The controller of this mission; keyword arguments override the QP parameters
-    (e.g. ``solver="osqp"``) or set ``on_assumption_violation="hold"``."""
+    (e.g. ``solver=`` one of "daqp", "qpoases", "proxqp") or set
+    ``on_assumption_violation="hold"``."""
 
     def __init__(self, **overrides: object) -> None:
         super().__init__(PROGRAM, **overrides)
