@@ -16,6 +16,7 @@ from typing import Any, NamedTuple, TypedDict
 import numpy as np
 from matplotlib.patches import Circle, Patch
 
+from swarmspec.controller.params import QpParams
 from swarmspec.viz.plots import (
     OBSTACLE_COLOR,
     draw_swarm,
@@ -132,8 +133,8 @@ class Fig3Run(NamedTuple):
     """(T - 1,) per control step: under the fixed-time certificate (QP with delta1 <= 0)."""
     delta1: np.ndarray
     """(T - 1,) the QP's delta1 per control step [1/s]."""
-    params: Any
-    """The QpParams simulated."""
+    params: QpParams
+    """The parameters simulated."""
 
     @property
     def uncertified_until(self) -> float:
@@ -142,10 +143,8 @@ class Fig3Run(NamedTuple):
         return float(self.times[steps[-1] + 1]) if len(steps) else 0.0
 
 
-def fig3_params(**params: Any) -> Any:
+def fig3_params(**params: Any) -> QpParams:
     """The QpParams of the Fig. 3 scenario; `params` override fields."""
-    from swarmspec.controller.params import QpParams
-
     sc = FIG3
     settings: dict[str, Any] = dict(robots=3, max_speed=5.0, separation=0.3,
                                     radius=sc["robot_radius"], settle_time=sc["settle_time"],
@@ -183,12 +182,12 @@ def fig3_trajectory(dt: float = 0.02, horizon: float = 6.0,
                    np.asarray(certified, dtype=bool), np.asarray(delta1), p)
 
 
-def certified_distance(params: Any, speed: float | None = None) -> float:
+def certified_distance(params: QpParams, speed: float | None = None) -> float:
     """The largest distance from which a straight move can stay under the certificate
     (`abstraction.timing.certificate_time` at most settle_time), by bisection [m]."""
     from swarmspec.abstraction.timing import certificate_time
 
-    lo, hi = params.goal_tolerance, params.goal_tolerance + 1.0
+    lo, hi = float(params.goal_tolerance), float(params.goal_tolerance) + 1.0
     while certificate_time(params, hi, speed) <= params.settle_time:
         lo, hi = hi, 2.0 * hi
     for _ in range(40):
@@ -211,8 +210,8 @@ def fig3_report(run: Fig3Run) -> str:
     if share < 100.0:
         text += (f", uncertified until t = {run.uncertified_until:.2f} s (delta1 up to "
                  f"{float(run.delta1.max()):.2f} /s)")
-    text += (f"; O is {distance:.2f} m from the waypoint, the certificate can hold from "
-             f"{certified_distance(run.params):.2f} m")
+    text += (f"; the start is {distance:.2f} m from the waypoint, the certificate can hold "
+             f"only within {certified_distance(run.params):.2f} m of it")
     return text
 
 
