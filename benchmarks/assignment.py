@@ -28,8 +28,8 @@ from swarmspec.abstraction.moves import MoveChecker, worst_starts  # noqa: E402
 from swarmspec.controller.runtime import slot_assignment  # noqa: E402
 from swarmspec.mission import Mission  # noqa: E402
 
-SPECS = ("paper_case", "paper_case_strict", "warehouse", "search_rescue", "corridor",
-         "shaft_goal")
+SPECS = ("paper_case", "paper_case_strict", "corridor_shaft", "warehouse", "search_rescue",
+         "corridor", "shaft_goal")
 RESULTS = ROOT / "benchmarks" / "results" / "assignment.json"
 
 
