@@ -97,6 +97,22 @@ def test_strip_panels_split_at_input_changes(tmp_path, mission, run):
     assert_map_colours(pixels, 1000)
 
 
+def test_strip_captions_say_what_the_inputs_did_over_the_panel(run):
+    changes = (np.flatnonzero(np.diff(run.valuation_index)) + 1).tolist()
+    assert changes, "the long run changes its inputs"
+    k = changes[0]
+    name = run.input_names[0]
+    before = run.valuations[int(run.valuation_index[k - 1])][0]
+    after = run.valuations[int(run.valuation_index[k])][0]
+    text = plots.inputs_over(run, 0, k + 2)  # a panel with the change inside
+    assert text.startswith(f"{name}: {str(before).lower()} -> {str(after).lower()} "
+                           f"at {run.times[k]:.1f} s")
+    # a panel that ends where the change happens does not show it (the next one starts
+    # with the new value), and a panel after it starts with the new value
+    assert plots.inputs_over(run, 0, k) == f"{name}: {str(before).lower()}"
+    assert plots.inputs_over(run, k, k + 1) == f"{name}: {str(after).lower()}"
+
+
 def test_strip_without_input_changes(tmp_path, mission):
     short = runs.good_run(mission)
     assert len(plots.strip_bounds(short, 3)) == 3
