@@ -14,9 +14,12 @@ from pathlib import Path
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from swarmspec import formula as fm
+from swarmspec import pipeline
 from swarmspec.diagnostics import Diagnostic, Span, render_all, render_json
 from swarmspec.frontend import FrontEndResult, SourceError, load, load_text
 from swarmspec.mission import Mission
+from swarmspec.source import SourceFile
 
 ROOT = Path(__file__).resolve().parent.parent
 SPECS = sorted((ROOT / "specs").glob("*.swarm"))
@@ -167,3 +170,104 @@ def test_hostile_inputs() -> None:
     ]
     for text in cases:
         analyse(text)
+
+
+# --- grammar-based: whole missions, every number drawn from the edges of its range ----------
+
+EDGE_NUMBERS = ["0", "-0", "-1", "1e-300", "1e300", "1e999", "-1e999", "0.001", "0.0009",
+                "1000", "1000.0001", "3", "0.5", ".5", "5.", "256", "257", "100", "101", "1e5",
+                "3600", "3600.1", "0.1", "0.09", "1e6", "1e6.5", "4294967296"]
+
+
+def number(sane: st.SearchStrategy[float]) -> st.SearchStrategy[str]:
+    """Mostly a sane value, sometimes an edge or any float at all."""
+    return st.one_of(sane.map(lambda x: f"{x:.3g}"), st.sampled_from(EDGE_NUMBERS),
+                     st.floats(allow_nan=False, allow_infinity=False).map(repr))
+
+
+@st.composite
+def grammar_mission(draw: st.DrawFn, sane: bool = False) -> str:
+    """A mission that follows the grammar, statement by statement, with hostile numbers
+    (`sane`: numbers a mission would really use, so that most of them lint clean)."""
+    def num(lo: float, hi: float) -> str:
+        value = st.floats(lo, hi)
+        return draw(value.map(lambda x: f"{x:.3g}") if sane else number(value))
+
+    columns, rows = draw(st.integers(1, 7)), draw(st.integers(1, 5))
+    grid = [[draw(st.sampled_from(".....#")) for _ in range(columns)] for _ in range(rows)]
+    grid[-1][0], grid[0][-1] = "H", "G"
+    robots = draw(st.integers(1, 3))
+    lines = ["mission fuzz", f"workspace {columns} x {rows} cell {num(0.8, 3)}", "map",
+             *("  " + " ".join(row) for row in grid), "end",
+             "legend", "  H = home", "  G = goal" if (columns, rows) != (1, 1) else "", "end",
+             "swarm", f"  robots {robots if sane else draw(st.sampled_from([robots, 0, 1000]))}",
+             f"  radius {num(0.01, 0.05)}", f"  separation {num(0.15, 0.3)}",
+             f"  max_speed {num(1, 6)}", "end"]
+    for k in range(draw(st.integers(1, 3))):
+        # sane: a line of robots 0.32 m apart (separation <= 0.3), turned by k x 90 degrees
+        line = [(0.32 * (i - (robots - 1) / 2), 0.0) for i in range(robots)]
+        offsets = " ".join(f"({x:.3g}, {y:.3g})" if k % 2 == 0 else f"({y:.3g}, {x:.3g})"
+                           for x, y in line) if sane else \
+            " ".join(f"({num(-0.3, 0.3)}, {num(-0.3, 0.3)})" for _ in range(robots))
+        lines.append(f"formation f{k} = {offsets}")
+    inputs = draw(st.lists(st.integers(1, 6), max_size=4 if sane else 11))
+    for k, size in enumerate(inputs):
+        lines.append(f"input i{k} : bool" if size <= 2 else
+                     f"input i{k} : {{{', '.join(f'v{j}' for j in range(size))}}}")
+    depth = draw(st.integers(0, 11 if sane else 16))
+    lines += ["define d0 = goal",
+              *(f"define d{k} = d{k - 1} & d{k - 1}" for k in range(1, depth + 1))]
+    lines += ["start home f0", f"guarantee always eventually d{depth}",
+              "guarantee always !obstacle", "control"]
+    for key in draw(st.lists(st.sampled_from(["settle_time", "mu", "goal_tolerance",
+                                              "formation_tolerance", "polygon_sides",
+                                              "slack_weight", "max_barrier_rate"]),
+                             unique=True, max_size=4)):
+        sane_value = {"settle_time": (2, 6), "mu": (1.2, 3), "polygon_sides": (8, 24),
+                      "slack_weight": (0, 20), "max_barrier_rate": (5, 30)}.get(key, (0.05, 0.2))
+        value = num(*sane_value)
+        lines.append(f"  {key} {round(float(value)) if key == 'polygon_sides' and sane else value}")
+    lines.append("end")
+    return "\n".join(lines) + "\n"
+
+
+def lint_whole(text: str) -> pipeline.Checked:
+
+    checked = pipeline.lint_source(SourceFile("f.swarm", text))
+    for d in checked.diagnostics:
+        assert d.code != "E000", d.message
+    return checked
+
+
+@settings(FUZZ, max_examples=250)
+@given(grammar_mission())
+def test_grammar_missions_with_edge_numbers(text: str) -> None:
+    """Front end and the abstraction's lint (the DFTS is built), never an internal error;
+    whatever lints clean is within every limit the language promises."""
+    from swarmspec.limits import MAX_EXPANDED_SIZE, MAX_FORMATION_EXTENT, MAX_GAME_POSITIONS
+
+    checked = lint_whole(text)
+    analyse(text)  # spans and rendering, as for every other fuzzed text
+    m = checked.mission
+    if m is None:
+        return
+    valuations = 1
+    for i in m.inputs:
+        valuations *= len(i.domain)
+    assert m.grid.columns * m.grid.rows * len(m.formations) * valuations ** 2 <= \
+        MAX_GAME_POSITIONS
+    for f in m.formations:
+        assert all(max(abs(x), abs(y)) + m.params.radius <= MAX_FORMATION_EXTENT *
+                   m.grid.cell_size for x, y in f.offsets)
+    m.params.validate()
+    assert all(sum(1 for _ in fm.walk(c.body)) <= MAX_EXPANDED_SIZE for c in m.guarantees)
+
+
+@settings(FUZZ, max_examples=12)
+@given(grammar_mission(sane=True))
+def test_grammar_missions_synthesize_without_a_traceback(text: str) -> None:
+    """`check` on what lints clean: a verdict, never an exception."""
+    checked = lint_whole(text)
+    if checked.mission is not None:
+        result = pipeline.synthesize(checked)
+        assert result.realizable == (result.strategy is not None)

@@ -704,3 +704,9 @@ def test_a_comment_in_a_map_row_is_explained_once() -> None:
     assert "cannot hold a comment" in d.message
     (line,) = diagnostics(BASE.replace("map\n", "map\n  # top row first\n"))
     assert line.code == "E301"
+
+
+def test_a_formation_with_a_bad_offset_is_not_also_unknown() -> None:
+    """Found by the grammar fuzzer: "'line' is a formation, not a formation"."""
+    text = BASE.replace("formation line = (-0.35, 0)", "formation line = (-1e999, 0)")
+    assert [d.code for d in diagnostics(text)] == ["E405"]

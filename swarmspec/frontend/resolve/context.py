@@ -129,6 +129,8 @@ class Context:
         if name.text in self.muted_names:
             return  # a broken statement probably declares it: its syntax error says enough
         declared = self.names.get(name.text)
+        if declared is not None and declared.kind == kind:
+            return  # declared, but its declaration has an error of its own, reported there
         if declared is not None:
             self.report(error("E203", f"'{name.text}' is a {declared.kind}, not a {kind}",
                               name.span, notes=[Note("declared here", declared.span)]))
