@@ -199,6 +199,7 @@ CODES: dict[str, str] = {
     "E008": "a parenthesis is opened but never closed",
     "E009": "the text is larger than the 4 MB limit",
     "E010": "the file is empty or holds only comments",
+    "E011": "more than MAX_TOKENS words and symbols outside the map",
     # E1xx: statements and blocks
     "E101": "a required statement or block is missing",
     "E102": "a statement that may appear once appears twice",

@@ -11,6 +11,15 @@ MAX_FILE_BYTES = 4 * 1024 * 1024
 MAX_READ_WAIT = 10.0
 """Seconds a pipe, FIFO or device may take to send a whole mission before it is refused."""
 
+MAX_SUGGESTIONS = 200
+"""Most distinct unknown names given a "did you mean" hint in one file (each hint compares
+the name with every declared one)."""
+
+MAX_TOKENS = 30_000
+"""Most words and symbols a mission may hold outside its map (E011): the parser takes some
+20 microseconds for each, so this keeps `lint` within a second or two; map rows are one
+token however large."""
+
 MAX_ERRORS = 25
 """Most syntax errors reported for one file before the parser stops recovering."""
 

@@ -1,16 +1,22 @@
 """Fuzzing the front end: whatever the input, the outcome is a Mission or a list of
 diagnostics with valid spans, never an exception.
 
-Inputs: random text, random bytes (through a real file), random token soup, and mutated
-versions of every specs/*.swarm file (globbed: new example missions are picked up).
-About 2,400 examples in all; the whole file runs in well under a minute.
+Inputs: random text, random bytes (through a real file), random token soup, mutated
+versions of every specs/*.swarm file (globbed: new example missions are picked up), specs
+with edge numbers or absurd nesting, and grammar-built missions with hostile numbers through
+the abstraction's lint (and, with sane numbers, through synthesis). The generators are in
+fuzz_inputs.py, shared with the 100,000-input campaign `benchmarks/fuzz.py`. About 3,300
+examples in all; the whole file runs in about a minute.
 """
 
 from __future__ import annotations
 
+import random
 import tempfile
 from pathlib import Path
 
+import fuzz_inputs
+from fuzz_inputs import SPEC_TEXTS, SPECS, TOKENS
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -21,22 +27,8 @@ from swarmspec.frontend import FrontEndResult, SourceError, load, load_text
 from swarmspec.mission import Mission
 from swarmspec.source import SourceFile
 
-ROOT = Path(__file__).resolve().parent.parent
-SPECS = sorted((ROOT / "specs").glob("*.swarm"))
-SPEC_TEXTS = [p.read_text("utf-8") for p in SPECS]
-
 FUZZ = settings(max_examples=600, deadline=None, database=None,
                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
-
-TOKENS = [
-    "mission", "workspace", "x", "cell", "map", "end", "legend", "region", "cells", "rect",
-    "swarm", "formation", "only", "in", "input", "bool", "define", "start", "assume",
-    "guarantee", "control", "robots", "radius", "separation", "mu", "settle_time",
-    "always", "eventually", "next", "X", "G", "F", "[]", "<>", "!", "not", "&", "and", "|",
-    "or", "->", "<->", "==", "!=", "=", "(", ")", "{", "}", ",", ":", "..", "#", ".", "true",
-    "false", "home", "goal", "obstacle", "line", "battery", "class", "None", "__import__",
-    "0", "1", "-0.35", "1e999", "3", "0.5", "H", "G", "\n", "\n", "\n", " ", " ", "\t", "\r\n",
-]
 
 
 def check_span(span: Span, lines: list[str], name: str) -> None:
@@ -102,38 +94,17 @@ def test_random_bytes_through_a_file(data: bytes) -> None:
     check(result.source.text, result, str(path))
 
 
-@st.composite
-def mutated_spec(draw: st.DrawFn) -> str:
-    text = draw(st.sampled_from(SPEC_TEXTS))
-    for _ in range(draw(st.integers(1, 4))):
-        op = draw(st.sampled_from(["delete", "insert", "replace", "duplicate_line",
-                                   "drop_line", "swap_lines"]))
-        n = len(text)
-        at = draw(st.integers(0, n))
-        if op == "delete":
-            text = text[:at] + text[at + draw(st.integers(1, 30)):]
-        elif op in ("insert", "replace"):
-            payload = draw(st.one_of(st.sampled_from(TOKENS), st.text(max_size=5)))
-            cut = at + (len(payload) if op == "replace" else 0)
-            text = text[:at] + payload + text[cut:]
-        else:
-            lines = text.split("\n")
-            k = draw(st.integers(0, len(lines) - 1))
-            if op == "duplicate_line":
-                lines.insert(k, lines[k])
-            elif op == "drop_line":
-                del lines[k]
-            else:
-                j = draw(st.integers(0, len(lines) - 1))
-                lines[k], lines[j] = lines[j], lines[k]
-            text = "\n".join(lines)
-    return text
-
-
 @settings(FUZZ, max_examples=900)
-@given(mutated_spec())
-def test_mutated_specs(text: str) -> None:
-    analyse(text)
+@given(st.randoms(use_true_random=False))
+def test_mutated_specs(rng: random.Random) -> None:
+    analyse(fuzz_inputs.mutated_spec(rng))
+
+
+@settings(FUZZ, max_examples=200)
+@given(st.randoms(use_true_random=False))
+def test_edge_numbers_and_deep_nesting(rng: random.Random) -> None:
+    analyse(fuzz_inputs.edge_numbers(rng))
+    analyse(fuzz_inputs.deep_nesting(rng))
 
 
 def test_every_spec_is_valid() -> None:
@@ -172,64 +143,31 @@ def test_hostile_inputs() -> None:
         analyse(text)
 
 
+LISTED = {"doubling defines, 25 levels": "E214", "cell 1e-300": "E309", "cell 1e300": "E309",
+          "offsets 1e300": "E410", "offsets 1e5": "E410", "polygon_sides 1000000": "E404",
+          "robots 1000": "E404", "9 bool inputs": "E215", "12 bool inputs": "E215",
+          "enum of 10,000 values": "E215", "robots \uff13": "E001",
+          "reserved enum value": "E202", "syntax error and a semantic one": "E205",
+          "comment in a map row": "E301", "start region holding an obstacle": None}
+
+
+def test_every_case_the_issue_lists_answers_with_its_diagnostic() -> None:
+    """Issue 12's list, through the front end and the abstraction's lint, each in well under
+    the 2 s `lint` may take (several used to hang or end in E000)."""
+    import time
+
+    cases = fuzz_inputs.listed_cases()
+    assert set(cases) == set(LISTED)
+    for name, text in cases.items():
+        start = time.perf_counter()
+        checked = lint_whole(text)
+        assert time.perf_counter() - start < 2.0, name
+        found = {d.code for d in checked.diagnostics if d.is_error}
+        expected = LISTED[name]
+        assert (expected in found) if expected else checked.ok, (name, found)
+
+
 # --- grammar-based: whole missions, every number drawn from the edges of its range ----------
-
-EDGE_NUMBERS = ["0", "-0", "-1", "1e-300", "1e300", "1e999", "-1e999", "0.001", "0.0009",
-                "1000", "1000.0001", "3", "0.5", ".5", "5.", "256", "257", "100", "101", "1e5",
-                "3600", "3600.1", "0.1", "0.09", "1e6", "1e6.5", "4294967296"]
-
-
-def number(sane: st.SearchStrategy[float]) -> st.SearchStrategy[str]:
-    """Mostly a sane value, sometimes an edge or any float at all."""
-    return st.one_of(sane.map(lambda x: f"{x:.3g}"), st.sampled_from(EDGE_NUMBERS),
-                     st.floats(allow_nan=False, allow_infinity=False).map(repr))
-
-
-@st.composite
-def grammar_mission(draw: st.DrawFn, sane: bool = False) -> str:
-    """A mission that follows the grammar, statement by statement, with hostile numbers
-    (`sane`: numbers a mission would really use, so that most of them lint clean)."""
-    def num(lo: float, hi: float) -> str:
-        value = st.floats(lo, hi)
-        return draw(value.map(lambda x: f"{x:.3g}") if sane else number(value))
-
-    columns, rows = draw(st.integers(1, 7)), draw(st.integers(1, 5))
-    grid = [[draw(st.sampled_from(".....#")) for _ in range(columns)] for _ in range(rows)]
-    grid[-1][0], grid[0][-1] = "H", "G"
-    robots = draw(st.integers(1, 3))
-    lines = ["mission fuzz", f"workspace {columns} x {rows} cell {num(0.8, 3)}", "map",
-             *("  " + " ".join(row) for row in grid), "end",
-             "legend", "  H = home", "  G = goal" if (columns, rows) != (1, 1) else "", "end",
-             "swarm", f"  robots {robots if sane else draw(st.sampled_from([robots, 0, 1000]))}",
-             f"  radius {num(0.01, 0.05)}", f"  separation {num(0.15, 0.3)}",
-             f"  max_speed {num(1, 6)}", "end"]
-    for k in range(draw(st.integers(1, 3))):
-        # sane: a line of robots 0.32 m apart (separation <= 0.3), turned by k x 90 degrees
-        line = [(0.32 * (i - (robots - 1) / 2), 0.0) for i in range(robots)]
-        offsets = " ".join(f"({x:.3g}, {y:.3g})" if k % 2 == 0 else f"({y:.3g}, {x:.3g})"
-                           for x, y in line) if sane else \
-            " ".join(f"({num(-0.3, 0.3)}, {num(-0.3, 0.3)})" for _ in range(robots))
-        lines.append(f"formation f{k} = {offsets}")
-    inputs = draw(st.lists(st.integers(1, 6), max_size=4 if sane else 11))
-    for k, size in enumerate(inputs):
-        lines.append(f"input i{k} : bool" if size <= 2 else
-                     f"input i{k} : {{{', '.join(f'v{j}' for j in range(size))}}}")
-    depth = draw(st.integers(0, 11 if sane else 16))
-    lines += ["define d0 = goal",
-              *(f"define d{k} = d{k - 1} & d{k - 1}" for k in range(1, depth + 1))]
-    lines += ["start home f0", f"guarantee always eventually d{depth}",
-              "guarantee always !obstacle", "control"]
-    for key in draw(st.lists(st.sampled_from(["settle_time", "mu", "goal_tolerance",
-                                              "formation_tolerance", "polygon_sides",
-                                              "slack_weight", "max_barrier_rate"]),
-                             unique=True, max_size=4)):
-        sane_value = {"settle_time": (2, 6), "mu": (1.2, 3), "polygon_sides": (8, 24),
-                      "slack_weight": (0, 20), "max_barrier_rate": (5, 30)}.get(key, (0.05, 0.2))
-        value = num(*sane_value)
-        lines.append(f"  {key} {round(float(value)) if key == 'polygon_sides' and sane else value}")
-    lines.append("end")
-    return "\n".join(lines) + "\n"
-
 
 def lint_whole(text: str) -> pipeline.Checked:
 
@@ -240,12 +178,13 @@ def lint_whole(text: str) -> pipeline.Checked:
 
 
 @settings(FUZZ, max_examples=250)
-@given(grammar_mission())
-def test_grammar_missions_with_edge_numbers(text: str) -> None:
+@given(st.randoms(use_true_random=False))
+def test_grammar_missions_with_edge_numbers(rng: random.Random) -> None:
     """Front end and the abstraction's lint (the DFTS is built), never an internal error;
     whatever lints clean is within every limit the language promises."""
     from swarmspec.limits import MAX_EXPANDED_SIZE, MAX_FORMATION_EXTENT, MAX_GAME_POSITIONS
 
+    text = fuzz_inputs.grammar_mission(rng)
     checked = lint_whole(text)
     analyse(text)  # spans and rendering, as for every other fuzzed text
     m = checked.mission
@@ -264,10 +203,10 @@ def test_grammar_missions_with_edge_numbers(text: str) -> None:
 
 
 @settings(FUZZ, max_examples=12)
-@given(grammar_mission(sane=True))
-def test_grammar_missions_synthesize_without_a_traceback(text: str) -> None:
+@given(st.randoms(use_true_random=False))
+def test_grammar_missions_synthesize_without_a_traceback(rng: random.Random) -> None:
     """`check` on what lints clean: a verdict, never an exception."""
-    checked = lint_whole(text)
+    checked = lint_whole(fuzz_inputs.grammar_mission(rng, sane=True))
     if checked.mission is not None:
         result = pipeline.synthesize(checked)
         assert result.realizable == (result.strategy is not None)

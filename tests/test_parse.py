@@ -419,3 +419,37 @@ def test_keywords_end_where_words_end() -> None:
     # Keyword-like prefixes are fine inside names.
     assert formula("always (alwaysx & notready -> next nextstep)") == (
         "always", ("->", ("and", "alwaysx", "notready"), ("next", "nextstep")))
+
+
+# --- issue 12: limits checked before parsing --------------------------------------------------
+
+def test_an_operator_chain_too_long_is_refused_before_parsing() -> None:
+    import time
+
+    start = time.perf_counter()
+    (diag,) = parse("guarantee always " + " & ".join(["home"] * 10_000) + "\n", "t").diagnostics
+    assert time.perf_counter() - start < 1.0  # the parser never sees the 20,000 tokens
+    assert diag.code == "E005" and diag.message == (
+        "expression (each operator counts as a level) nested more than 100 levels deep")
+    # a long chain across parentheses is shallow: only one group's chain counts
+    shallow = " | ".join(f"(a{k} & b{k})" for k in range(60))
+    assert parse(f"guarantee always {shallow}\n", "t").tree is not None
+
+
+def test_too_many_tokens_is_one_error_before_parsing() -> None:
+    from swarmspec.limits import MAX_TOKENS
+
+    text = "guarantee always !obstacle | home\n" * (MAX_TOKENS // 6 + 1)
+    (diag,) = parse(text, "t").diagnostics
+    assert diag.code == "E011"
+    # map rows do not count: a 1,000 x 1,000 map is one token
+    assert parse("map\n" + ("." * 1000 + "\n") * 1000 + "end\n", "t").tree is not None
+
+
+def test_comment_lines_cost_nothing_and_stay_glyphs_in_a_map() -> None:
+    text = "# note\n" * 200_000 + "mission m\nmap\n# # .\nend\n"
+    result = parse(text, "t")
+    assert result.tree is not None
+    (mission, mp) = result.tree.statements
+    assert mission.span.line == 200_001 and isinstance(mp, sx.MapStmt)
+    assert mp.rows[0].glyphs == "##."

@@ -28,7 +28,9 @@ from swarmspec.frontend.parser.recovery import (
     broken_statements,
     nesting_errors,
     paren_depth_errors,
+    too_many_tokens,
     unclosed_blocks,
+    without_comment_lines,
 )
 from swarmspec.limits import MAX_ERRORS
 
@@ -48,6 +50,10 @@ def parse(text: str, file: str = "<input>") -> ParseResult:
     text = text.replace("\r\n", "\n")
     if not text.endswith("\n"):
         text += "\n"
+    too_long = too_many_tokens(text, file)
+    if too_long is not None:
+        return ParseResult(None, (too_long,))
+    text = without_comment_lines(text)
     diagnostics: list[Diagnostic] = []
     work = text
     for diag, first, last in unclosed_blocks(text, file):

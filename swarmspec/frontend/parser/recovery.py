@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import difflib
 import re
+from collections.abc import Iterator
 
 from lark import Token, Tree
 
@@ -21,7 +22,7 @@ from swarmspec.frontend.parser.grammar import (
     MAP_KEYWORD,
     STATEMENT_KEYWORDS,
 )
-from swarmspec.limits import MAX_ERRORS, MAX_NESTING
+from swarmspec.limits import MAX_ERRORS, MAX_NESTING, MAX_TOKENS
 
 
 def _one_of(words: tuple[str, ...]) -> str:
@@ -104,26 +105,61 @@ def blank_statement(text: str, line: int) -> str:
     return blank_lines(text, index + 1, last + 1)
 
 
-def paren_depth_errors(text: str, file: str) -> list[Diagnostic]:
-    """Lines whose parentheses nest deeper than MAX_NESTING (checked before parsing).
-
-    Parentheses do not show in the parse tree, so the tree's depth check does
-    not see `((((p))))`; this scan does, and keeps absurd input cheap.
-    """
-    if text.count("(") <= MAX_NESTING:
-        return []
-    found: list[Diagnostic] = []
+def statement_lines(text: str) -> Iterator[tuple[int, str]]:
+    """(1-based number, text) of every line outside a map block: a map's rows are glyphs, in
+    which `#` is an obstacle, not a comment."""
     in_map = False
     for number, line in enumerate(text.split("\n"), start=1):
         if in_map:
             in_map = not BLOCK_END.match(line)
-            continue
-        if MAP_HEADER.match(line):
+        elif MAP_HEADER.match(line):
             in_map = True
-            continue
-        column = _too_deep_column(line)
-        if column is not None:
-            found.append(error("E005", f"parentheses nested more than {MAX_NESTING} levels deep",
+        else:
+            yield number, line
+
+
+def without_comment_lines(text: str) -> str:
+    """`text` with each line that holds only a comment emptied (outside maps): the parser then
+    skips a run of them as one line end. Line numbers do not change."""
+    lines = text.split("\n")
+    for number, line in statement_lines(text):
+        if line.lstrip().startswith("#"):
+            lines[number - 1] = ""
+    return "\n".join(lines)
+
+
+_WORD_OR_SYMBOL = re.compile(r"[A-Za-z0-9_.+-]+|\S")
+
+
+def too_many_tokens(text: str, file: str) -> Diagnostic | None:
+    """E011 if the text outside the map holds more than MAX_TOKENS words and symbols: the
+    parser's time grows with them (some 20 microseconds each), and a hand-written mission
+    has a few thousand."""
+    count = 0
+    for number, line in statement_lines(text):
+        count += len(_WORD_OR_SYMBOL.findall(line.split("#", 1)[0]))
+        if count > MAX_TOKENS:
+            return error("E011", f"the mission holds more than {MAX_TOKENS:,} words and symbols "
+                                 "outside its map (the limit)", Span.point(file, number, 1),
+                         suggestion="a mission this long is generated: draw cells in the map "
+                                    "(its rows do not count), or split it into missions")
+    return None
+
+
+def paren_depth_errors(text: str, file: str) -> list[Diagnostic]:
+    """Lines nested deeper than MAX_NESTING, found before parsing (E005): parentheses, runs of
+    prefix operators, and chains of binary ones (`a & a & ...` nests one level per `&`).
+
+    Parentheses do not show in the parse tree, so the tree's depth check does not see
+    `((((p))))`; and a chain of a million operators would cost the parser seconds before the
+    tree could be checked. This scan finds both in time linear in the text.
+    """
+    found: list[Diagnostic] = []
+    for number, line in statement_lines(text):
+        too_deep = _too_deep(line) if len(line) > MAX_NESTING else None  # else it cannot be
+        if too_deep is not None:
+            column, what = too_deep
+            found.append(error("E005", f"{what} nested more than {MAX_NESTING} levels deep",
                                Span.point(file, number, column),
                                suggestion="split the formula into `define` statements"))
         if len(found) >= MAX_ERRORS:
@@ -131,18 +167,38 @@ def paren_depth_errors(text: str, file: str) -> list[Diagnostic]:
     return found
 
 
-def _too_deep_column(line: str) -> int | None:
-    """The 1-based column of the first '(' of `line` nested deeper than MAX_NESTING."""
-    depth = 0
-    for column, ch in enumerate(line, start=1):
-        if ch == "#":
+_TOKEN = re.compile(r"#|<->|->|&|\||!|\(|\)|\[\]|<>|\b(?:and|or|not|next|always|eventually)\b"
+                    r"|[^\s()&|!#<>-]+|\S")
+_LEVEL = {"<->": 1, "->": 2, "|": 3, "or": 3, "&": 4, "and": 4}
+"""Binary operators by precedence: a chain of one level, with no looser operator between,
+nests one level per operator."""
+_PREFIX = frozenset({"!", "not", "next", "always", "eventually", "[]", "<>"})
+
+
+def _too_deep(line: str) -> tuple[int, str] | None:
+    """(1-based column, what) of the first place `line` nests deeper than MAX_NESTING."""
+    groups = [[0] * 5]  # per open parenthesis: chain length of each precedence level
+    prefix = 0
+    for m in _TOKEN.finditer(line):
+        token, column = m.group(), m.start() + 1
+        if token == "#":
             break
-        if ch == "(":
-            depth += 1
-            if depth > MAX_NESTING:
-                return column
-        elif ch == ")":
-            depth = max(depth - 1, 0)
+        if token == "(":
+            groups.append([0] * 5)
+            if len(groups) - 1 > MAX_NESTING:
+                return column, "parentheses"
+        elif token == ")":
+            if len(groups) > 1:
+                groups.pop()
+        elif token in _LEVEL:
+            level, counts = _LEVEL[token], groups[-1]
+            counts[level + 1:] = [0] * (4 - level)
+            counts[level] += 1
+            if counts[level] > MAX_NESTING:
+                return column, "expression (each operator counts as a level)"
+        prefix = prefix + 1 if token in _PREFIX else 0
+        if prefix > MAX_NESTING:
+            return column, "expression (each operator counts as a level)"
     return None
 
 
@@ -221,6 +277,8 @@ def broken_statements(text: str, work: str, file: str) -> list[sx.BrokenStmt]:
                 keyword = None
             continue
         words = before.split()
+        if not words:  # only whitespace Python sees as such (U+2028...): no statement
+            continue
         entry = _LEGEND_ENTRY.match(before)
         glyph = [g for g in entry.groups() if g] if entry else []
         if keyword in BLOCK_KEYWORDS and words[0] not in STATEMENT_KEYWORDS:

@@ -10,13 +10,14 @@ from __future__ import annotations
 import difflib
 import functools
 import math
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from typing import TypeVar
 
 from swarmspec.diagnostics import Diagnostic, Note, Span, error
 from swarmspec.frontend import syntax as sx
 from swarmspec.frontend.parser.grammar import KEYWORDS, STATEMENT_KEYWORDS
+from swarmspec.limits import MAX_SUGGESTIONS
 from swarmspec.mission import OBSTACLE
 
 CONTEXTUAL = frozenset({"x"})
@@ -28,6 +29,19 @@ RESERVED = (KEYWORDS | frozenset(STATEMENT_KEYWORDS)) - CONTEXTUAL
 (`map` included: its block is one terminal, so it is not a keyword terminal)."""
 
 S = TypeVar("S", bound=sx.Statement)
+
+
+class Lazy(Iterable[str]):
+    """Candidate names, gathered the first time they are iterated, then kept."""
+
+    def __init__(self, source: Iterable[str]) -> None:
+        self._source: Iterable[str] | None = source
+        self._names: frozenset[str] = frozenset()
+
+    def __iter__(self) -> Iterator[str]:
+        if self._source is not None:
+            self._names, self._source = frozenset(self._source), None
+        return iter(self._names)
 
 
 def did_you_mean(name: str, candidates: Iterable[str]) -> str | None:
@@ -52,6 +66,10 @@ class Context:
     diagnostics: list[Diagnostic] = field(default_factory=list)
     names: dict[str, Declared] = field(default_factory=dict)
     reported_codes: set[str] = field(default_factory=set)
+    suggestions: dict[tuple[str, str], str | None] = field(default_factory=dict)
+    """(name, what it was looked up as) -> the "did you mean" hint, computed once each."""
+    listings: dict[str, str] = field(default_factory=dict)
+    """Kind of name -> "the regions are: ...", computed once."""
 
     @property
     def file(self) -> str:
@@ -60,6 +78,16 @@ class Context:
     def report(self, diagnostic: Diagnostic) -> None:
         self.diagnostics.append(diagnostic)
         self.reported_codes.add(diagnostic.code)
+
+    def suggest(self, name: str, what: str, candidates: Iterable[str]) -> str | None:
+        """`did_you_mean`, once per name and kind of lookup, and for at most MAX_SUGGESTIONS
+        names: each costs a pass over every candidate, and a file of thousands of unknown
+        names among thousands of declared ones must still lint in linear time."""
+        key = (name, what)
+        if key not in self.suggestions:
+            within = len(self.suggestions) < MAX_SUGGESTIONS
+            self.suggestions[key] = did_you_mean(name, candidates) if within else None
+        return self.suggestions[key]
 
     def report_once(self, diagnostic: Diagnostic) -> None:
         """Report `diagnostic` unless one of its code already was (one E213 is enough)."""
@@ -136,13 +164,16 @@ class Context:
                               name.span, notes=[Note("declared here", declared.span)]))
             return
         code = {"region": "E203", "formation": "E204"}.get(kind, "E205")
-        names = sorted(set(candidates))
-        hint = did_you_mean(name.text, names)
-        if hint is None and names and kind != "name":
-            shown = ", ".join(names[:8]) + (", ..." if len(names) > 8 else "")
-            hint = f"the {kind}s are: {shown}"
-        elif hint is None and kind != "name":
-            hint = f"declare the {kind} first"
+        names = Lazy(candidates)  # read only if a hint needs them: lookups may be many
+        hint = self.suggest(name.text, kind, names)
+        if hint is None and kind != "name":
+            if kind not in self.listings:
+                shown = sorted(names)
+                self.listings[kind] = (
+                    f"the {kind}s are: " + ", ".join(shown[:8]) + (", ..." if len(shown) > 8
+                                                                    else "")
+                    if shown else f"declare the {kind} first")
+            hint = self.listings[kind]
         self.report(error(code, f"unknown {kind} '{name.text}'", name.span, suggestion=hint))
 
     def number(self, n: sx.Number, what: str, *, integer: bool = False) -> float | None:

@@ -4,13 +4,13 @@ clause classified into its GR(1) class."""
 from __future__ import annotations
 
 import functools
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, replace
 
 from swarmspec import formula as fm
 from swarmspec.diagnostics import Diagnostic, Note, Span, error
 from swarmspec.frontend import syntax as sx
-from swarmspec.frontend.resolve.context import Context, did_you_mean
+from swarmspec.frontend.resolve.context import Context
 from swarmspec.frontend.resolve.gr1 import classify
 from swarmspec.frontend.resolve.regions import Regions
 from swarmspec.limits import MAX_DEFINE_DEPTH, MAX_EXPANDED_NESTING, MAX_EXPANDED_SIZE
@@ -25,6 +25,13 @@ class Scope:
     formations: Mapping[str, Formation]
     inputs: Mapping[str, Input]
     defines: Mapping[str, sx.DefineStmt]
+
+    def names(self) -> Iterator[str]:
+        """Every name a formula may use (lazily: read only when a hint needs it)."""
+        yield from self.regions.names()
+        yield from self.formations
+        yield from self.inputs
+        yield from self.defines
 
 
 def clauses(ctx: Context, scope: Scope) -> tuple[tuple[Clause, ...], tuple[Clause, ...]]:
@@ -187,8 +194,7 @@ class _Expander:
             return replace(node, kind="input")
         if name in scope.defines:
             return self.define(node, expanding)
-        candidates = [*scope.regions.names(), *scope.formations, *scope.inputs, *scope.defines]
-        self.ctx.unknown(sx.Name(name, node.span), "name", candidates)
+        self.ctx.unknown(sx.Name(name, node.span), "name", scope.names())
         return None
 
     def define(self, node: fm.Atom, expanding: list[str]) -> fm.Formula | None:
@@ -226,7 +232,8 @@ class _Expander:
         if node.value not in declared.domain:
             self.ctx.report(error("E207", f"'{node.value}' is not a value of input "
                                           f"'{node.name}'", node.value_span,
-                                  suggestion=did_you_mean(node.value, map(str, declared.domain))
+                                  suggestion=self.ctx.suggest(node.value, f"value of {node.name}",
+                                                              map(str, declared.domain))
                                   or f"the values are: {', '.join(map(str, declared.domain))}"))
             return False
         return True

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import functools
+import itertools
 from collections.abc import Mapping
 from dataclasses import dataclass
 
@@ -110,5 +111,5 @@ class _Algebra:
             return self.statement(name.text, path)
         if name.text in self.known:
             return self.known[name.text]
-        self.ctx.unknown(name, "region", [*self.known, *self.statements])
+        self.ctx.unknown(name, "region", itertools.chain(self.known, self.statements))
         return frozenset()
