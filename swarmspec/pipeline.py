@@ -5,6 +5,8 @@
     artifact = compile_controller(checked.mission, result.strategy, out=Path("ctl.py"))
     sim = simulate(checked.mission, result.strategy, RandomEnvironment(0), Path("runs/x"),
                    duration=60.0, dt=0.01)   # closed loop, recorded, monitored
+    target = campaign_target(checked.mission, result.strategy, "mission.swarm")
+                                             # for swarmspec.campaign (many runs, on Dask)
 
 The command line (`swarmspec.cli`) calls these and owns every message and exit code.
 """
@@ -14,7 +16,7 @@ from __future__ import annotations
 import json
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -22,11 +24,13 @@ from swarmspec import frontend, locations, monitor, record
 from swarmspec.abstraction import dfts as dfts_mod
 from swarmspec.abstraction import diagnostics as abstraction_lint
 from swarmspec.abstraction.dfts import Dfts
+from swarmspec.campaign.spec import Target
 from swarmspec.codegen import emit
 from swarmspec.diagnostics import Diagnostic, Span, error, has_errors, sorted_unique
 from swarmspec.mission import Mission
 from swarmspec.monitor import MonitorReport
 from swarmspec.record import Run
+from swarmspec.simulation.disturbance import Disturbance
 from swarmspec.simulation.simulate import Environment, load_module
 from swarmspec.simulation.simulate import simulate as run_closed_loop
 from swarmspec.source import SourceFile, read_source
@@ -44,6 +48,8 @@ class Checked:
     dfts: Dfts | None
     """The geometric abstraction, built once and handed on to synthesis."""
     diagnostics: tuple[Diagnostic, ...]
+    timings: dict[str, float] = field(default_factory=dict)
+    """Seconds spent in the front end and building the DFTS."""
 
     @property
     def ok(self) -> bool:
@@ -52,11 +58,14 @@ class Checked:
 
 def lint_source(source: SourceFile) -> Checked:
     """Parse, resolve and lint `source`, including the checks that need the DFTS."""
+    t0 = time.perf_counter()
     front = frontend.analyse(source)
+    t1 = time.perf_counter()
     if front.mission is None:
         return Checked(front.source, None, None, front.diagnostics)
     try:
         d = dfts_mod.build(front.mission)
+        timings = {"front end": round(t1 - t0, 4), "dfts": round(time.perf_counter() - t1, 4)}
         found = abstraction_lint.run(front.mission, d)
     except Exception as exc:  # noqa: BLE001 (a bug must not become a traceback for the user)
         return Checked(front.source, None, None, (*front.diagnostics, error(
@@ -65,7 +74,7 @@ def lint_source(source: SourceFile) -> Checked:
             suggestion="this is a bug in swarmspec: please report it with the file")))
     diagnostics = tuple(sorted_unique([*front.diagnostics, *found]))
     mission = None if has_errors(diagnostics) else front.mission
-    return Checked(front.source, mission, d if mission else None, diagnostics)
+    return Checked(front.source, mission, d if mission else None, diagnostics, timings)
 
 
 def lint_file(path: str | Path) -> Checked:
@@ -82,6 +91,7 @@ def synthesize(checked: Checked, backend: str = "omega",
     assert checked.mission is not None, "synthesize needs a mission without errors"
     synthesis.check_backend(backend)
     abstraction = feasibility.abstract(checked.mission, checked.dfts)
+    abstraction = replace(abstraction, timings={**checked.timings, **abstraction.timings})
     return synthesis.synthesize(checked.mission, backend, cross_check, abstraction)
 
 
@@ -129,15 +139,17 @@ class Simulation:
 
 def simulate(mission: Mission, strategy: Strategy, environment: Environment, out: Path, *,
              duration: float, dt: float, progress: Callable[[float], None] | None = None,
-             plot: bool = False, gif: bool = False) -> Simulation:
-    """Compile (cached by source and toolchain hash), run, save the record under `out`,
-    monitor it, write `report.json` and, if asked, the figures."""
+             plot: bool = False, gif: bool = False,
+             disturbance: Disturbance | None = None) -> Simulation:
+    """Compile (cached by source and toolchain hash), run (under `disturbance`, if given),
+    save the record under `out`, monitor it, write `report.json` and, if asked, the
+    figures."""
     t0 = time.perf_counter()
     module_path = emit.cached_module(mission, strategy, locations.cache_dir())
     module = load_module(module_path)
     t1 = time.perf_counter()
     run = run_closed_loop(module, mission, environment, duration=duration, dt=dt,
-                          progress=progress)
+                          progress=progress, disturbance=disturbance)
     t2 = time.perf_counter()
     record.save(run, out)
     report = monitor.check(mission, run)
@@ -153,3 +165,11 @@ def simulate(mission: Mission, strategy: Strategy, environment: Environment, out
     paths = figures(mission, run, out, gif=gif) if plot else [animate(mission, run,
                                                                        out / "run.gif")]
     return replace(sim, figures=tuple(paths))
+
+
+def campaign_target(mission: Mission, strategy: Strategy, file: str) -> Target:
+    """A mission ready for `swarmspec.campaign`: its module compiled (cached, as for
+    `simulate`) and read, so the campaign can ship the text to its workers."""
+    path = emit.cached_module(mission, strategy, locations.cache_dir())
+    return Target(mission, file, path.stem, path.read_text(encoding="utf-8"))
+

@@ -18,6 +18,7 @@ import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import BinaryIO
 
 from swarmspec.limits import MAX_FILE_BYTES, MAX_READ_WAIT
 
@@ -59,8 +60,13 @@ def size_text(n: int) -> str:
 
 
 def _too_large(name: str, what: str, size: int | None, limit: int) -> SourceError:
-    found = f"is {size_text(size)}" if size is not None else f"holds more than {size_text(limit)}"
-    return SourceError(f"{name}: the file {found}; the limit for a {what} is {size_text(limit)}")
+    """The file is `size` bytes (known from stat) or, when only reading found out, more than
+    `limit`."""
+    if size is None:
+        return SourceError(f"{name}: the input is larger than {size_text(limit)}, the limit "
+                           f"for a {what}")
+    return SourceError(f"{name}: the file is {size_text(size)}; the limit for a {what} is "
+                       f"{size_text(limit)}")
 
 
 def _kind(mode: int) -> str:
@@ -76,20 +82,11 @@ def _kind(mode: int) -> str:
     return "not a regular file"
 
 
-def _open(path: str) -> tuple[int, bool]:
-    """A file descriptor for `path` and whether to close it (standard input is not closed)."""
-    if path == STDIN:
-        try:
-            fd = sys.stdin.fileno()
-        except (AttributeError, OSError, ValueError):
-            raise SourceError(f"{STDIN_NAME}: there is no standard input to read") from None
-        if os.isatty(fd):
-            raise SourceError(f"{STDIN_NAME}: standard input is a terminal; pipe or redirect "
-                              "the file into it, e.g. 'swarmspec lint - < mission.swarm'")
-        return fd, False
+def _open(path: str) -> int:
+    """A file descriptor for `path`, or SourceError saying why it cannot be opened."""
     try:
         # O_NONBLOCK: opening a FIFO nobody writes to would otherwise block right here.
-        return os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_NOCTTY | os.O_CLOEXEC), True
+        return os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_NOCTTY | os.O_CLOEXEC)
     except FileNotFoundError:
         raise SourceError(f"{path}: no such file") from None
     except PermissionError:
@@ -129,10 +126,8 @@ def _read_bounded(fd: int, name: str, limit: int, regular: bool, kind: str) -> b
     return b"".join(chunks)
 
 
-def read_bytes(path: str | Path, limit: int = MAX_FILE_BYTES, what: str = "file") -> bytes:
-    """The bytes of `path` (`-`: standard input), at most `limit`; SourceError saying why not."""
-    name = STDIN_NAME if str(path) == STDIN else str(path)
-    fd, close = _open(str(path))
+def _read_fd(fd: int, name: str, limit: int, what: str) -> bytes:
+    """The bytes behind an open file descriptor, at most `limit`, or SourceError."""
     try:
         mode = os.fstat(fd).st_mode
         if stat.S_ISDIR(mode):
@@ -143,32 +138,76 @@ def read_bytes(path: str | Path, limit: int = MAX_FILE_BYTES, what: str = "file"
         data = _read_bounded(fd, name, limit, regular, _kind(mode))
     except OSError as exc:
         raise SourceError(f"{name}: cannot read the file ({exc.strerror})") from None
-    finally:
-        if close:
-            os.close(fd)
     if len(data) > limit:
         raise _too_large(name, what, None, limit)
     return data
 
 
-def decode(data: bytes, name: str) -> str:
-    """UTF-8 text (a byte-order mark dropped), or SourceError pointing at the first bad byte."""
+def read_bytes(path: str | Path, limit: int = MAX_FILE_BYTES, what: str = "file") -> bytes:
+    """The bytes of `path` (`-`: standard input), at most `limit`; SourceError saying why not."""
+    if str(path) == STDIN:
+        return _stream_bytes(stdin(STDIN_NAME), STDIN_NAME, limit, what)
+    fd = _open(str(path))
+    try:
+        return _read_fd(fd, str(path), limit, what)
+    finally:
+        os.close(fd)
+
+
+def stdin(name: str) -> BinaryIO:
+    """Standard input as bytes, or SourceError when there is none."""
+    stream: BinaryIO | None = getattr(sys.stdin, "buffer", None)
+    if stream is None:
+        raise SourceError(f"{name}: there is no standard input to read")
+    return stream
+
+
+def _stream_bytes(stream: BinaryIO, name: str, limit: int, what: str) -> bytes:
+    """A stream's bytes, bounded: through its file descriptor when it has one (a terminal
+    refused, a silent pipe given up on after MAX_READ_WAIT), else read(limit + 1)."""
+    try:
+        fd = stream.fileno()
+    except (AttributeError, OSError, ValueError):
+        fd = None
+    if fd is None:
+        try:
+            data = stream.read(limit + 1)
+        except OSError as exc:
+            raise SourceError(f"{name}: cannot read the input ({exc.strerror})") from None
+        if len(data) > limit:
+            raise _too_large(name, what, None, limit)
+        return data
+    if os.isatty(fd):
+        raise SourceError(f"{name}: standard input is a terminal; pipe or redirect the file "
+                          "into it, e.g. 'swarmspec lint - < mission.swarm'")
+    return _read_fd(fd, name, limit, what)
+
+
+def read_stream(stream: BinaryIO, name: str) -> SourceFile:
+    """The mission on a stream (standard input), named `name` in messages; SourceError if it
+    cannot be one."""
+    return decode(_stream_bytes(stream, name, MAX_FILE_BYTES, "mission"), name)
+
+
+def decode(data: bytes, name: str) -> SourceFile:
+    """The UTF-8 text of `data` (a byte-order mark dropped), or SourceError saying where it is
+    not UTF-8."""
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError as exc:
         line = data[:exc.start].count(b"\n") + 1
         raise SourceError(f"{name}:{line}: the file is not UTF-8 text (byte 0x{data[exc.start]:02x}"
                           f" at offset {exc.start}); save it as UTF-8") from None
-    return text.removeprefix("\ufeff")
+    return SourceFile(name, text.removeprefix("\ufeff"))
 
 
 def read_text(path: str | Path, limit: int = MAX_FILE_BYTES, what: str = "file") -> str:
     """`read_bytes` decoded as UTF-8."""
     name = STDIN_NAME if str(path) == STDIN else str(path)
-    return decode(read_bytes(path, limit, what), name)
+    return decode(read_bytes(path, limit, what), name).text
 
 
 def read_source(path: str | Path) -> SourceFile:
     """The mission in `path` (`-`: standard input), or SourceError saying why not."""
     name = STDIN_NAME if str(path) == STDIN else str(path)
-    return SourceFile(name, read_text(path, MAX_FILE_BYTES, "mission"))
+    return decode(read_bytes(path, MAX_FILE_BYTES, "mission"), name)

@@ -34,8 +34,8 @@ def test_an_endless_device_is_too_large_after_limit_plus_one_bytes(
     start = time.perf_counter()
     code, out, err = lint(capsys, "/dev/zero")
     assert code == 2 and out == ""
-    assert err == ("error: /dev/zero: the file holds more than 4.0 MB (4,194,304 bytes); the "
-                   "limit for a mission is 4.0 MB (4,194,304 bytes)\n")
+    assert err == ("error: /dev/zero: the input is larger than 4.0 MB (4,194,304 bytes), the "
+                   "limit for a mission\n")
     assert time.perf_counter() - start < 5.0  # 4 MB, not "until memory runs out"
 
 
@@ -88,7 +88,7 @@ def test_a_pipe_that_stalls_is_refused_after_the_wait(monkeypatch: pytest.Monkey
     read_end, write_end = os.pipe()
     os.write(write_end, b"mission m\n")
     monkeypatch.setattr(source, "MAX_READ_WAIT", 0.2)
-    monkeypatch.setattr(source.sys, "stdin", os.fdopen(read_end, "rb", closefd=False))
+    monkeypatch.setattr(source.sys, "stdin", os.fdopen(read_end, "r", closefd=False))
     try:
         with pytest.raises(SourceError, match=r"after 0\.0 MB \(10 bytes\)"):
             read_source("-")
@@ -101,7 +101,7 @@ def test_standard_input_is_read_with_a_dash(tmp_path: Path, capsys: pytest.Captu
                                             monkeypatch: pytest.MonkeyPatch) -> None:
     path = tmp_path / "in.swarm"
     path.write_text(GOOD, encoding="utf-8")
-    with open(path, "rb") as fh:
+    with open(path, encoding="utf-8") as fh:
         monkeypatch.setattr(source.sys, "stdin", fh)
         code, out, _ = lint(capsys, "-")
     assert code == 0 and out == "<stdin>: ok (0 errors, 0 warnings)\n"
@@ -110,7 +110,7 @@ def test_standard_input_is_read_with_a_dash(tmp_path: Path, capsys: pytest.Captu
 def test_standard_input_from_a_terminal_is_refused(monkeypatch: pytest.MonkeyPatch) -> None:
     master, slave = os.openpty()
     try:
-        monkeypatch.setattr(source.sys, "stdin", os.fdopen(slave, "rb", closefd=False))
+        monkeypatch.setattr(source.sys, "stdin", os.fdopen(slave, "r", closefd=False))
         with pytest.raises(SourceError, match="standard input is a terminal"):
             read_source("-")
     finally:

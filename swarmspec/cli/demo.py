@@ -7,18 +7,16 @@ from pathlib import Path
 
 from swarmspec import pipeline
 from swarmspec.cli import check, lint, simulate
-from swarmspec.cli.common import EXIT_CANNOT_RUN, EXIT_ERRORS, error, load
+from swarmspec.cli.common import EXIT_ERRORS, add_command, load
+from swarmspec.cli.output import Output
 from swarmspec.codegen import emit
 from swarmspec.diagnostics import summary
 
 
 def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    help_text = ("run the whole pipeline on a mission: lint, check, compile, simulate, "
-                 "monitor, figures")
-    p = sub.add_parser("demo", help=help_text, description=help_text,
-                       epilog="example:\n  swarmspec demo specs/paper_case.swarm\n",
-                       formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.set_defaults(handler=run)
+    p = add_command(sub, "demo", "run the whole pipeline on a mission: lint, check, compile, "
+                    "simulate, monitor, figures", run,
+                    "example:\n  swarmspec demo specs/paper_case.swarm\n")
     p.add_argument("file", metavar="FILE")
     p.add_argument("--out", metavar="DIR",
                    help="where to write the run and the figures (default: runs/<mission> in "
@@ -35,11 +33,15 @@ def scenario_for(path: Path) -> Path | None:
 def run(args: argparse.Namespace) -> int:
     """The stages in order, each narrated with the command that runs it alone."""
     print(f"\n== lint: swarmspec lint {args.file}")
-    checked = load(args.file)
+    report = Output("demo")  # text only: the demo narrates, it has no JSON form
+    checked = load(args.file, report)
     if isinstance(checked, int):
         return checked
     mission = checked.mission
     assert mission is not None
+    problem = simulate.run_length_problem(args.duration, 0.01, mission)
+    if problem is not None:
+        return report.cannot_run(problem)
     print(f"{args.file}: ok ({summary(checked.diagnostics)})")
     lint.print_classes(checked)
     print(f"\n== check: swarmspec check {args.file}")
@@ -53,16 +55,12 @@ def run(args: argparse.Namespace) -> int:
     artifact = pipeline.compile_controller(mission, result.strategy, out=module,
                                            source_file=args.file)
     print(f"wrote {artifact.path} ({len(artifact.text.encode('utf-8')) / 1024:.1f} KiB)")
-    problem = simulate.run_length_problem(args.duration, 0.01, mission)
-    if problem is not None:
-        error(problem)
-        return EXIT_CANNOT_RUN
     scenario = scenario_for(Path(args.file))
     out = Path(args.out) if args.out else simulate.default_out(mission)
     print(f"\n== simulate {args.duration:g} s"
           + (f" with the scenario {scenario}" if scenario else " with random inputs")
           + ", monitor, figures")
-    env = simulate.environment(scenario, 0, mission)
+    env = simulate.environment(scenario, 0, mission, report)
     if isinstance(env, int):
         return env
     code = simulate.simulate_and_report(mission, result.strategy, env, out,

@@ -9,18 +9,14 @@ from contextlib import AbstractContextManager, nullcontext
 from pathlib import Path
 
 from swarmspec import locations, pipeline
-from swarmspec.cli.common import (
-    EXIT_CANNOT_RUN,
-    EXIT_ERRORS,
-    error,
-    in_range,
-    load,
-    print_why,
-)
+from swarmspec.cli.campaign import add_perturb_option, disturbance
+from swarmspec.cli.common import add_command, in_range, load, synthesized
+from swarmspec.cli.output import Output, envelope
 from swarmspec.controller.params import Param
 from swarmspec.limits import MAX_SIMULATION_STEPS
 from swarmspec.mission import Mission
 from swarmspec.monitor import exit_code, render_table
+from swarmspec.simulation.disturbance import Disturbance
 from swarmspec.simulation.simulate import (
     Environment,
     RandomEnvironment,
@@ -34,17 +30,14 @@ examples:
   swarmspec simulate specs/paper_case.swarm --plot
   swarmspec simulate specs/paper_case.swarm --inputs scenario.json --gif
   swarmspec simulate specs/warehouse.swarm --random --seed 3 --duration 120
+  swarmspec simulate specs/paper_case.swarm --seed 7 --perturb noise=0.01 --perturb rate=50
 exit status: 0 the run satisfies the mission, 1 it does not (or errors), 2 cannot run
 """
 
 
 def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    p = sub.add_parser("simulate", help="simulate the compiled controller in closed loop and "
-                       "check the run with the monitor",
-                       description="simulate the compiled controller in closed loop and "
-                       "check the run with the monitor",
-                       epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.set_defaults(handler=run)
+    p = add_command(sub, "simulate", "simulate the compiled controller in closed loop and check "
+                    "the run with the monitor", run, EXAMPLES)
     p.add_argument("file", metavar="MISSION")
     source = p.add_mutually_exclusive_group()
     source.add_argument("--inputs", metavar="SCENARIO",
@@ -55,12 +48,16 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     p.add_argument("--dt", type=in_range(DT), default=0.01, metavar="S",
                    help=f"integration step in seconds ({DT.range_text()}; default 0.01)")
     p.add_argument("--seed", type=in_range(SEED), default=0, metavar="N",
-                   help=f"seed of the random environment ({SEED.range_text()})")
+                   help="seed of the random environment and of the --perturb noise "
+                        f"({SEED.range_text()})")
+    add_perturb_option(p, grid=False)
     p.add_argument("--out", metavar="DIR",
                    help="run directory (default: runs/<mission> in the user's swarmspec "
                         "folder, ~/.cache/swarmspec)")
     p.add_argument("--plot", action="store_true", help="write the PNG figures")
     p.add_argument("--gif", action="store_true", help="write an animation (run.gif)")
+    p.add_argument("--format", choices=("text", "json"), default="text",
+                   help="text (default) or json (one document, docs/cli-output.schema.json)")
 
 
 DURATION = Param(None, "simulated time", unit="s", minimum=0.0, exclusive=True,
@@ -119,15 +116,15 @@ def progress(duration: float) -> AbstractContextManager[Callable[[float], None] 
     return nullcontext(None)
 
 
-def environment(scenario: str | Path | None, seed: int, mission: Mission) -> Environment | int:
+def environment(scenario: str | Path | None, seed: int, mission: Mission,
+                output: Output) -> Environment | int:
     """The scenario file's environment, or a seeded random one (an exit code on a bad file)."""
     if scenario is None:
         return RandomEnvironment(seed=seed)
     try:
         return load_scenario(Path(scenario), mission)
     except ScenarioError as exc:
-        error(str(exc))
-        return EXIT_CANNOT_RUN
+        return output.cannot_run(str(exc))
 
 
 def default_out(mission: Mission) -> Path:
@@ -135,11 +132,18 @@ def default_out(mission: Mission) -> Path:
 
 
 def simulate_and_report(mission: Mission, strategy: Strategy, env: Environment, out: Path, *,
-                        duration: float, dt: float, plot: bool, gif: bool) -> int:
-    """Simulate, print the monitor's table; the monitor's exit code."""
+                        duration: float, dt: float, plot: bool, gif: bool,
+                        output: Output | None = None,
+                        perturbation: Disturbance | None = None) -> int:
+    """Simulate, print the monitor's table (or, as JSON, the run's summary); the monitor's
+    exit code."""
     with progress(duration) as bar:
         sim = pipeline.simulate(mission, strategy, env, out, duration=duration, dt=dt,
-                                progress=bar, plot=plot, gif=gif)
+                                progress=bar, plot=plot, gif=gif, disturbance=perturbation)
+    if output is not None and output.json:
+        output.result = {**sim.summary(), "out": str(out),
+                         "figures": [str(p) for p in sim.figures]}
+        return exit_code(sim.report)
     seconds = sim.wall["simulate"]
     print(f"simulated {duration:g} s in {seconds:.2f} s ({sim.real_time_factor or 0:.0f}x real "
           f"time), {len(sim.run.word) - 1} abstract steps; run written to {out}/")
@@ -149,23 +153,26 @@ def simulate_and_report(mission: Mission, strategy: Strategy, env: Environment, 
     return exit_code(sim.report)
 
 
-def run(args: argparse.Namespace) -> int:
-    checked = load(args.file)
+@envelope("simulate")
+def run(args: argparse.Namespace, output: Output) -> int:
+    checked = load(args.file, output)
     if isinstance(checked, int):
         return checked
     assert checked.mission is not None
-    env = environment(args.inputs, args.seed, checked.mission)
+    env = environment(args.inputs, args.seed, checked.mission, output)
     if isinstance(env, int):
         return env
     problem = run_length_problem(args.duration, args.dt, checked.mission)
     if problem is not None:
-        error(problem)
-        return EXIT_CANNOT_RUN
-    result = pipeline.synthesize(checked)
-    if not result.realizable or result.strategy is None:
-        print(f"{args.file}: unrealizable (run 'swarmspec check {args.file}')", file=sys.stderr)
-        print_why(result, sys.stderr)
-        return EXIT_ERRORS
+        return output.cannot_run(problem)
+    perturbation = disturbance(args.perturb, args.seed, args.dt)
+    if isinstance(perturbation, int):
+        return perturbation
+    result = synthesized(checked, args.file, "nothing was simulated")
+    if isinstance(result, int):
+        return result
+    assert result.strategy is not None
     out = Path(args.out) if args.out else default_out(checked.mission)
     return simulate_and_report(checked.mission, result.strategy, env, out,
-                               duration=args.duration, dt=args.dt, plot=args.plot, gif=args.gif)
+                               duration=args.duration, dt=args.dt, plot=args.plot, gif=args.gif,
+                               output=output, perturbation=perturbation)

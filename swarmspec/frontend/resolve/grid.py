@@ -66,7 +66,7 @@ def _grid_size(ctx: Context, ws: sx.WorkspaceStmt) -> tuple[int, int, float] | N
     return int(columns), int(rows), float(size)
 
 
-_COMMENT_LIKE = re.compile(r"#[ \t]+\S\S")
+COMMENT_LIKE = re.compile(r"#[ \t]+\S\S")
 """`# the goal`: a hash, a space, a word; glyphs are single characters, so no row has it."""
 
 
@@ -77,7 +77,7 @@ def _without_comments(ctx: Context, mp: sx.MapStmt, columns: int) -> sx.MapStmt:
     rows = []
     for row in mp.rows:
         text = lines[row.span.line - 1] if row.span.line <= len(lines) else ""
-        found = _COMMENT_LIKE.search(text, row.columns[0] - 1)
+        found = COMMENT_LIKE.search(text, row.columns[0] - 1)
         if len(row.glyphs) <= columns or found is None:
             rows.append(row)
             continue
