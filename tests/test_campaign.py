@@ -261,7 +261,7 @@ def test_killed_campaign_resumes_without_rerunning(tmp_path: Path) -> None:
     out = tmp_path / "c"
     command = [sys.executable, "-c", "import sys; from swarmspec.cli import main; "
                "sys.exit(main())", "campaign", PAPER, "--runs", "40",
-               "--duration", "2", "--workers", "0", "--out", str(out), "--no-figures"]
+               "--duration", "4", "--workers", "0", "--out", str(out), "--no-figures"]
     proc = subprocess.Popen(command, cwd=ROOT, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL)
     record = out / FILE
@@ -315,7 +315,7 @@ def test_summary_counts_failures_and_prints_commands_that_repeat_them(
 def test_campaign_command_end_to_end(tmp_path: Path, repo_root: Path,
                                      capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "c"
-    code = main(["campaign", PAPER, "specs/corridor.swarm", "--runs", "2", "--duration", "2",
+    code = main(["campaign", PAPER, "specs/corridor.swarm", "--runs", "2", "--duration", "4",
                  "--workers", "0", "--perturb", "noise=0,0.02", "--out", str(out)])
     printed = capsys.readouterr().out
     assert code == 1  # noise of 2 cm breaks the paper case

@@ -82,3 +82,19 @@ def test_a_bad_scenario_names_the_file_and_the_key(capsys: pytest.CaptureFixture
     scenario.write_bytes(b"\x83\x00binary")
     code, err = run(capsys, "simulate", PAPER, "--inputs", str(scenario))
     assert code == 2 and "not UTF-8" in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize("option, value", [("--duration", "nan"), ("--duration", "inf"),
+                                           ("--dt", "nan"), ("--runs", "1e9"), ("--seed", "-1"),
+                                           ("--workers", "-1")])
+def test_campaign_arguments_are_checked_the_same_way(capsys: pytest.CaptureFixture[str],
+                                                     option: str, value: str) -> None:
+    """`--duration nan` passed `duration <= 0` and ended in a traceback in every run."""
+    code, err = run(capsys, "campaign", PAPER, option, value)
+    assert code == 2 and f"argument {option}: must be" in err and "Traceback" not in err
+
+
+def test_a_campaign_run_shorter_than_one_step_is_refused(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    code, err = run(capsys, "campaign", PAPER, "--duration", "1", "--workers", "0")
+    assert code == 2 and "shorter than one abstract step" in err

@@ -19,14 +19,20 @@ from swarmspec.campaign.spec import Target
 from swarmspec.campaign.store import FILE, StoreError
 from swarmspec.campaign.summary import render
 from swarmspec.cli.common import (
+    DT,
+    DURATION,
     EXIT_CANNOT_RUN,
     EXIT_ERRORS,
+    SEED,
     add_command,
     error,
+    in_range,
     realizable,
+    run_length_problem,
     warn_if_vacuous,
 )
 from swarmspec.cli.output import Output
+from swarmspec.controller.params import Param
 from swarmspec.simulation.disturbance import Disturbance
 
 EXAMPLES = """\
@@ -41,6 +47,10 @@ exit status: 0 every run satisfies its mission, 1 some run does not (or errors),
 """
 
 PERTURB_HELP = "; ".join(f"{p.key} [{p.unit}]" for p in perturb.PERTURBATIONS)
+
+
+RUNS = Param(None, "runs per point", kind="integer", minimum=1, maximum=1_000_000)
+WORKERS = Param(None, "worker processes", kind="integer", minimum=0, maximum=1024)
 
 
 def add_perturb_option(p: argparse.ArgumentParser, *, grid: bool) -> None:
@@ -73,17 +83,20 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
                     "the --perturb grid, on a Dask LocalCluster (default) or an existing "
                     "cluster, and summarise the monitor's verdicts.")
     p.add_argument("files", nargs="+", metavar="MISSION")
-    p.add_argument("--runs", type=int, default=100, metavar="N",
-                   help="runs per mission and perturbation point (default 100)")
-    p.add_argument("--seed", type=int, default=0, metavar="S",
-                   help="campaign seed; run i is seeded from (S, i) (default 0)")
-    p.add_argument("--duration", type=float, default=60.0, metavar="S",
-                   help="simulated seconds per run (default 60)")
-    p.add_argument("--dt", type=float, default=0.01, metavar="S",
-                   help="simulation time step (default 0.01)")
+    p.add_argument("--runs", type=in_range(RUNS), default=100, metavar="N",
+                   help=f"runs per mission and perturbation point ({RUNS.range_text()}; "
+                        "default 100)")
+    p.add_argument("--seed", type=in_range(SEED), default=0, metavar="S",
+                   help=f"campaign seed; run i is seeded from (S, i) ({SEED.range_text()}; "
+                        "default 0)")
+    p.add_argument("--duration", type=in_range(DURATION), default=60.0, metavar="S",
+                   help=f"simulated seconds per run ({DURATION.range_text()}, at least one "
+                        "settle_time; default 60)")
+    p.add_argument("--dt", type=in_range(DT), default=0.01, metavar="S",
+                   help=f"simulation time step ({DT.range_text()}; default 0.01)")
     add_perturb_option(p, grid=True)
     where = p.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=int, metavar="N",
+    where.add_argument("--workers", type=in_range(WORKERS), metavar="N",
                        help="worker processes of the local cluster (default: one per "
                             f"core, {os.cpu_count()} here); 0 runs in this process")
     where.add_argument("--scheduler", metavar="ADDRESS",
@@ -189,6 +202,11 @@ def _campaign(args: argparse.Namespace) -> int:
     targets = _targets(args.files)
     if isinstance(targets, int):
         return targets
+    for target in targets:
+        problem = run_length_problem(args.duration, args.dt, target.mission)
+        if problem is not None:
+            error(f"{target.mission.file}: {problem}")
+            return EXIT_CANNOT_RUN
     campaign = Campaign(tuple(targets), args.runs, args.seed, args.duration, args.dt, grid)
     out = Path(args.out) if args.out else default_out(targets)
     total = len(campaign.specs())

@@ -13,12 +13,14 @@ from swarmspec import pipeline
 from swarmspec.cli.output import EXIT_CANNOT_RUN, EXIT_ERRORS, EXIT_OK, Output, error
 from swarmspec.controller.params import Param
 from swarmspec.diagnostics import render_all, summary
+from swarmspec.limits import MAX_SIMULATION_STEPS
+from swarmspec.mission import Mission
 from swarmspec.source import SourceError, SourceFile, read_source, read_stream, stdin
 from swarmspec.synthesis import SynthesisResult
 
-__all__ = ["EXIT_CANNOT_RUN", "EXIT_ERRORS", "EXIT_OK", "STDIN", "add_command", "display_name",
-           "error", "expand", "load", "print_why", "read_input", "realizable", "synthesized",
-           "warn_if_vacuous"]
+__all__ = ["DT", "DURATION", "EXIT_CANNOT_RUN", "EXIT_ERRORS", "EXIT_OK", "SEED", "STDIN",
+           "add_command", "display_name", "error", "expand", "in_range", "load", "print_why",
+           "read_input", "realizable", "run_length_problem", "synthesized", "warn_if_vacuous"]
 
 STDIN = "-"
 """The file argument that means standard input."""
@@ -42,6 +44,29 @@ def in_range(param: Param) -> Callable[[str], float]:
         return value
 
     return parse
+
+
+DURATION = Param(None, "simulated time", unit="s", minimum=0.0, exclusive=True,
+                 maximum=86_400.0)
+DT = Param(None, "integration step", unit="s", minimum=0.0, exclusive=True, maximum=1.0)
+SEED = Param(None, "seed of the random environment", kind="integer", minimum=0,
+             maximum=2**32 - 1)
+
+
+def run_length_problem(duration: float, dt: float, mission: Mission) -> str | None:
+    """Why `duration` at `dt` is no run to judge the mission by, or None."""
+    settle = mission.params.settle_time
+    if duration < settle:
+        return (f"--duration {duration:g} s is shorter than one abstract step (settle_time "
+                f"{settle:g} s): such a run shows nothing of the mission; give at least "
+                f"--duration {settle:g}")
+    if dt > duration:
+        return f"--dt {dt:g} s is longer than --duration {duration:g} s"
+    steps = round(duration / dt)
+    if steps > MAX_SIMULATION_STEPS:
+        return (f"--duration {duration:g} s at --dt {dt:g} s is {steps:,} steps; the limit is "
+                f"{MAX_SIMULATION_STEPS:,} (a larger --dt or a shorter run)")
+    return None
 
 
 def display_name(path: str, stdin_name: str | None = None) -> str:

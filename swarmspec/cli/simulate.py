@@ -10,10 +10,17 @@ from pathlib import Path
 
 from swarmspec import locations, pipeline
 from swarmspec.cli.campaign import add_perturb_option, disturbance
-from swarmspec.cli.common import add_command, in_range, load, synthesized
+from swarmspec.cli.common import (
+    DT,
+    DURATION,
+    SEED,
+    add_command,
+    in_range,
+    load,
+    run_length_problem,
+    synthesized,
+)
 from swarmspec.cli.output import Output, envelope
-from swarmspec.controller.params import Param
-from swarmspec.limits import MAX_SIMULATION_STEPS
 from swarmspec.mission import Mission
 from swarmspec.monitor import exit_code, render_table
 from swarmspec.simulation.disturbance import Disturbance
@@ -60,34 +67,11 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
                    help="text (default) or json (one document, docs/cli-output.schema.json)")
 
 
-DURATION = Param(None, "simulated time", unit="s", minimum=0.0, exclusive=True,
-                 maximum=86_400.0)
-DT = Param(None, "integration step", unit="s", minimum=0.0, exclusive=True, maximum=1.0)
-SEED = Param(None, "seed of the random environment", kind="integer", minimum=0,
-             maximum=2**32 - 1)
-
-
 def add_duration(p: argparse.ArgumentParser) -> None:
     """`--duration S`, shared with `demo`."""
     p.add_argument("--duration", type=in_range(DURATION), default=60.0, metavar="S",
                    help=f"simulated seconds ({DURATION.range_text()}, at least one "
                         "settle_time; default 60)")
-
-
-def run_length_problem(duration: float, dt: float, mission: Mission) -> str | None:
-    """Why `duration` at `dt` is no run to judge the mission by, or None."""
-    settle = mission.params.settle_time
-    if duration < settle:
-        return (f"--duration {duration:g} s is shorter than one abstract step (settle_time "
-                f"{settle:g} s): such a run shows nothing of the mission; give at least "
-                f"--duration {settle:g}")
-    if dt > duration:
-        return f"--dt {dt:g} s is longer than --duration {duration:g} s"
-    steps = round(duration / dt)
-    if steps > MAX_SIMULATION_STEPS:
-        return (f"--duration {duration:g} s at --dt {dt:g} s is {steps:,} steps; the limit is "
-                f"{MAX_SIMULATION_STEPS:,} (a larger --dt or a shorter run)")
-    return None
 
 
 class _Progress(AbstractContextManager["_Progress"]):
