@@ -354,6 +354,8 @@ def main() -> int:
     ap.add_argument("--timeout-lint", type=float, default=60.0)
     ap.add_argument("--timeout-check", type=float, default=300.0)
     ap.add_argument("--baseline", type=Path, help="a folder holding another swarmspec package")
+    ap.add_argument("--baseline-timeouts", type=float, nargs=2, default=(20.0, 60.0),
+                    metavar=("LINT", "CHECK"), help="time-outs there (it may hang)")
     ap.add_argument("--out", type=Path, default=RESULTS / "fuzz.json")
     args = ap.parse_args()
     memory = int(args.memory_limit * 2**30)
@@ -392,8 +394,9 @@ def main() -> int:
     }
     if args.baseline:
         listed = [o.case for o in pool.done if o.command == "lint" and o.case.index < 0]
+        lint_s, check_s = args.baseline_timeouts
         report["baseline"] = baseline(args.baseline, sorted(listed, key=lambda c: -c.index),
-                                      memory, timeouts, folder)
+                                      memory, {"lint": lint_s, "check": check_s}, folder)
     shutil.rmtree(folder, ignore_errors=True)  # the failing inputs were copied out
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(report, indent=1) + "\n", encoding="utf-8")

@@ -166,6 +166,17 @@ def grammar_mission(rng: random.Random, sane: bool = False) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _many_robots(paper: str, robots: int) -> str:
+    """The paper's mission with `robots` robots, each formation a line of them 0.3 m apart."""
+    text = paper.replace("robots 3", f"robots {robots}")
+    for name in ("horizon ", "vertical", "triangle"):
+        start = text.index(f"formation {name}")
+        end = text.index("\n", start)
+        line = " ".join(f"({0.3 * (k - (robots - 1) / 2):.2f}, 0)" for k in range(robots))
+        text = text[:start] + f"formation {name.strip()} = {line}" + text[end:]
+    return text
+
+
 def listed_cases() -> dict[str, str]:
     """The hostile inputs issue 12 lists, each once (by name)."""
     paper = (ROOT / "specs" / "paper_case.swarm").read_text("utf-8")
@@ -180,7 +191,7 @@ def listed_cases() -> dict[str, str]:
         "offsets 1e5": paper.replace(line, "(-1e5, 0) (0, 0) (1e5, 0)"),
         "polygon_sides 1000000": paper.replace("slack_weight 10", "slack_weight 10\n"
                                                "  polygon_sides 1000000"),
-        "robots 1000": paper.replace("robots 3", "robots 1000"),
+        "robots 1000": _many_robots(paper, 1000),
         "9 bool inputs": paper.replace("input battery : bool = true", "input battery : bool"
                                        " = true\n" + "".join(f"input b{k} : bool\n"
                                                              for k in range(8))),
