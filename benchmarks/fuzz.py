@@ -216,19 +216,29 @@ def fingerprint(text: str) -> str | None:
     return hashlib.sha256(repr(parts).encode()).hexdigest()
 
 
-def to_check(lint: list[Outcome], limit: int, seed: int) -> list[Case]:
-    """Distinct missions that linted clean: every listed and grammar-built one, then a random
-    sample of the rest, `limit` in all."""
+def to_check(lint: list[Outcome], limit: int, seed: int) -> tuple[list[Case], int]:
+    """Distinct missions that linted clean, `limit` of them: every listed one, then the same
+    share of each kind of input (round robin, a seeded shuffle within each kind); and how
+    many distinct ones there were."""
     distinct: dict[str, Case] = {}
     for o in lint:
         if o.exit == 0 and o.problem is None:
             key = fingerprint(o.case.data.decode("utf-8", "replace"))
             if key is not None:
                 distinct.setdefault(key, o.case)
-    first = [c for c in distinct.values() if c.kind.startswith(("listed", "grammar"))]
-    rest = [c for c in distinct.values() if c not in first]
-    random.Random(seed).shuffle(rest)
-    return (first + rest)[:limit]
+    rng = random.Random(seed)
+    by_kind: dict[str, list[Case]] = {}
+    for case in distinct.values():
+        by_kind.setdefault(case.kind.split(":")[0], []).append(case)
+    for group in by_kind.values():
+        rng.shuffle(group)
+    chosen = by_kind.pop("listed", [])
+    queues = [by_kind[k] for k in sorted(by_kind)]
+    while len(chosen) < limit and any(queues):
+        for queue in queues:
+            if queue and len(chosen) < limit:
+                chosen.append(queue.pop())
+    return chosen, len(distinct)
 
 
 def _process(argv: list[str], timeout: float, memory: int,
@@ -372,8 +382,8 @@ def main() -> int:
         if k % 5000 == 0:
             print(f"lint {k:,}/{args.inputs:,} ({time.time() - started:.0f} s)", flush=True)
     pool.drain()
-    checked = to_check(pool.done, args.check_max, args.seed)
-    print(f"check: {len(checked):,} distinct lint-clean missions", flush=True)
+    checked, distinct = to_check(pool.done, args.check_max, args.seed)
+    print(f"check: {len(checked):,} of {distinct:,} distinct lint-clean missions", flush=True)
     for k, case in enumerate(checked):
         pool.submit("check", case, timeouts["check"])
         if k % 200 == 0:
@@ -388,7 +398,7 @@ def main() -> int:
         "wall_seconds": round(time.time() - started), "baseline_rss_mb": round(baseline_rss),
         "memory_limit_gb": args.memory_limit, "targets": {
             "seconds": TARGET_SECONDS, "rss_mb": TARGET_RSS_MB},
-        "lint_clean": clean, "lint": summary(pool.done, "lint"),
+        "lint_clean": clean, "lint_clean_distinct": distinct, "lint": summary(pool.done, "lint"),
         "check": summary(pool.done, "check"),
         "failures": keep_failures(pool.done, args.out.parent / "fuzz-failures"),
     }

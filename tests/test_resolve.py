@@ -710,3 +710,10 @@ def test_a_formation_with_a_bad_offset_is_not_also_unknown() -> None:
     """Found by the grammar fuzzer: "'line' is a formation, not a formation"."""
     text = BASE.replace("formation line = (-0.35, 0)", "formation line = (-1e999, 0)")
     assert [d.code for d in diagnostics(text)] == ["E405"]
+
+
+def test_a_grid_whose_cell_count_overflows_a_float() -> None:
+    """Found by benchmarks/fuzz.py: `workspace 1e300 x 4294967296` was E000 (OverflowError)."""
+    d = one(BASE.replace("workspace 4 x 3", "workspace 1e300 x 4294967296"), "E306")
+    assert d.message == ("a 1e300 x 4294967296 grid has more than 10^309 cells; the limit is "
+                         "1,000,000")

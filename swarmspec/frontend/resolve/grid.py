@@ -58,9 +58,11 @@ def _grid_size(ctx: Context, ws: sx.WorkspaceStmt) -> tuple[int, int, float] | N
                          suggestion="the cell size is in metres; robot sizes, offsets and "
                                     "tolerances are measured against it"))
         return None
-    if columns * rows > MAX_CELLS:
-        ctx.report(error("E306", f"a {int(columns)} x {int(rows)} grid has "
-                                 f"{int(columns * rows):,} cells; the limit is {MAX_CELLS:,}",
+    cells = int(columns) * int(rows)  # exact: 1e300 x 1e10 overflows a float
+    if cells > MAX_CELLS:
+        many = f"{cells:,}" if cells < 10**15 else f"more than 10^{len(str(cells)) - 1}"
+        ctx.report(error("E306", f"a {ws.columns.text} x {ws.rows.text} grid has {many} cells; "
+                                 f"the limit is {MAX_CELLS:,}",
                          ws.span, suggestion="use larger cells"))
         return None
     return int(columns), int(rows), float(size)
