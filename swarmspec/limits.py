@@ -37,7 +37,7 @@ expanded (E214). Checked before expanding, in time linear in the file: doubling 
 MAX_DEFINE_DEPTH = 50
 """Longest chain of defines using defines (or regions using regions, E213)."""
 
-MAX_CELLS = 1_000_000
+MAX_CELLS = 1024 * 1024
 """Largest grid accepted, columns x rows (E306)."""
 
 MIN_CELL_SIZE = 0.001

@@ -7,10 +7,13 @@ from types import ModuleType
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra import numpy as hnp
 from missions import random_missions
 
 from swarmspec.abstraction import dfts
-from swarmspec.abstraction.feasibility import move_box, nominal
+from swarmspec.abstraction.moves import MoveChecker
 from swarmspec.codegen import render as codegen
 from swarmspec.frontend import load, load_text
 from swarmspec.mission import Mission
@@ -110,6 +113,8 @@ def test_step_is_a_bounded_feedback_law_that_follows_the_strategy(paper: ModuleT
     assert ctl.stats["abstract_steps"] >= 6
     assert ctl.stats["qp_solves"] == 3000
     assert ctl.stats["qp_failures"] == 0
+    assert ctl.stats["certified"] + ctl.stats["uncertified"] + ctl.stats["fallbacks"] == 3000
+    assert sorted(ctl.assignment) == [0, 1, 2]
     # A feedback law: the same positions give the same command.
     again = paper.Controller()
     again.reset(ctl.start_positions(), {"battery": True})
@@ -165,14 +170,17 @@ def test_bad_option_is_a_value_error(paper: ModuleType) -> None:
 
 @pytest.mark.filterwarnings("ignore:overflow:RuntimeWarning")
 def test_qp_failure_gives_a_stop_command_and_a_count(paper: ModuleType) -> None:
-    ctl = paper.Controller()
+    ctl = paper.Controller(on_assumption_violation="hold")
     x = ctl.start_positions()
     ctl.reset(x, {"battery": True})
-    # Coordinates so large that every barrier value overflows: no solver can solve that QP.
+    # Coordinates so large that every barrier value overflows: no solver can solve that QP
+    # (and the swarm is far off its path, which "hold" records instead of raising).
     huge = np.full((3, 2), 1e200) + np.arange(6).reshape(3, 2)
     u = ctl.step(huge, {"battery": True})
     np.testing.assert_array_equal(u, np.zeros((3, 2)))
     assert ctl.stats["qp_failures"] == 1
+    assert ctl.violations == ["the swarm's centroid (1e+200, 1e+200) is outside the workspace, "
+                              "off its move from (0, 0) to (0, 0)"]
 
 
 def test_enum_inputs_and_other_solvers(tmp_path: Path) -> None:
@@ -196,10 +204,11 @@ def assert_every_move_fits_the_box(mission: Mission) -> None:
     """The DFTS and the controller agree: for every edge, the QP's box holds both nominal
     configurations and no robot whose centre is in it can touch an obstacle or the wall."""
     radius, size = mission.params.radius, mission.grid.cell_size
+    refinement = MoveChecker(mission).refinement  # the controller's own boxes
     for a, b in dfts.build(mission).to_networkx().edges:
-        x0, y0, x1, y1 = move_box(mission, a, b)
+        x0, y0, x1, y1 = refinement.move_box(a, b)
         for state in (a, b):
-            points = nominal(mission, state)
+            points = refinement.nominal(state)
             assert np.all(points >= (x0 - 1e-9, y0 - 1e-9)), (a, b)
             assert np.all(points <= (x1 + 1e-9, y1 + 1e-9)), (a, b)
         lo, hi = (x0 - radius, y0 - radius), (x1 + radius, y1 + radius)
@@ -224,3 +233,245 @@ def test_every_move_of_random_missions_fits_the_box() -> None:
         assert_every_move_fits_the_box(mission)
         count += 1
     assert count >= 30
+
+
+def test_program_reads_its_decision_tables(paper: ModuleType) -> None:
+    p = paper.PROGRAM
+    assert p.valuations == ((False,), (True,))  # listed on demand only, never stored
+    assert p.initial == ((0, 0, 1, 0),)  # (column, row, valuation index, node)
+    assert p.initial_node((0, 0), (1,)) == 0 and p.initial_node((0, 0), (0,)) is None
+    assert p.admissible(None, None, (0, 0)) == [(1,)]
+    for node in range(len(p.outputs)):
+        for entered in ((0,), (1,)):
+            allowed = [w for w in ((0,), (1,))
+                       if p.next_node(node, entered, w) != paper.NOT_ADMISSIBLE]
+            assert p.admissible(node, entered) == allowed
+    # reached at home with an empty battery: it comes back (the paper's first assumption)
+    seen, todo = {(0, (1,))}, [(0, (1,))]
+    while todo:
+        node, entered = todo.pop()
+        for w in p.admissible(node, entered):
+            pair = (p.next_node(node, entered, w), w)
+            if pair not in seen:
+                seen.add(pair)
+                todo.append(pair)
+    home_empty = [n for n, e in seen if p.outputs[n][:2] == (0, 0) and e == (0,)]
+    assert home_empty and all(p.admissible(n, (0,)) == [(1,)] for n in home_empty)
+
+
+def test_the_controller_remembers_the_inputs_it_entered_a_node_with(paper: ModuleType) -> None:
+    ctl = paper.Controller()
+    x = ctl.start_positions()
+    ctl.reset(x, {"battery": True})
+    assert ctl.admissible_inputs() == [{"battery": False}, {"battery": True}]
+    battery = True
+    for _ in range(2000):  # leave home, then the battery runs out: it must stay empty
+        if ctl.at_target(x) and ctl.state[0] != (0, 0):
+            battery = False
+        x = x + 0.01 * ctl.step(x, {"battery": battery})
+        if not battery:
+            break
+    assert ctl.state[0] != (0, 0) and not battery
+    assert ctl.admissible_inputs() == [{"battery": False}]
+
+
+def test_every_solve_says_whether_the_certificate_held(tmp_path: Path) -> None:
+    """The slow corridor: the moves start 1.15 m from the next centre, where the certificate
+    needs more than max_speed, so part of each move runs uncertified; the paper's rows give
+    no solution there, the fallback steps in, and nothing stops."""
+    module = build_module(tmp_path, ROOT / "specs" / "corridor_slow.swarm", name="slow_ctl")
+    for clf, fallback in (("split", False), ("paper", True)):
+        ctl = module.Controller(clf=clf)
+        x = ctl.start_positions()
+        ctl.reset(x, {"battery": True})
+        modes = []
+        for _ in range(1500):
+            x = x + 0.01 * ctl.step(x, {"battery": True})
+            modes.append(module.qp_mode(ctl.last_qp))
+        s = ctl.stats
+        assert s["qp_failures"] == 0 and s["abstract_steps"] >= 4, (clf, s)
+        assert s["certified"] > 0 and (s["fallbacks"] > 0) == fallback, (clf, s)
+        assert s["uncertified"] + s["fallbacks"] > 0, (clf, s)
+        assert [s[k] for k in ("certified", "uncertified", "fallbacks")] == [
+            modes.count(m) for m in (0, 1, 2)]
+    from swarmspec.record import QP_MODES
+    assert tuple(module.QP_MODES) == QP_MODES
+
+
+# -- the robot-to-slot assignment (issue 11) ----------------------------------------------
+
+def _cost(x: np.ndarray, slots: np.ndarray, assignment: tuple[int, ...]) -> float:
+    rel, centred = x - x.mean(axis=0), slots - slots.mean(axis=0)
+    return float(sum(np.sum((rel[i] - centred[k]) ** 2) for i, k in enumerate(assignment)))
+
+
+@settings(max_examples=80, deadline=None)
+@given(st.integers(2, 6), st.integers(0, 10_000))
+def test_the_assignment_is_shortest_and_its_paths_do_not_cross(robots: int, seed: int) -> None:
+    """Least total squared distance (no permutation does better), translation invariant,
+    and c-cyclically monotone: for every pair <x_i - x_j, y_i - y_j> >= 0, so the robots'
+    straight paths to their slots never cross and keep a positive distance."""
+    from itertools import permutations
+
+    from swarmspec.controller.runtime import slot_assignment
+
+    rng = np.random.default_rng(seed)
+    x, slots = rng.normal(size=(robots, 2)), rng.normal(size=(robots, 2))
+    identity = tuple(range(robots))
+    got = slot_assignment(x, slots, identity)
+    assert sorted(got) == list(identity)
+    best = min(_cost(x, slots, p) for p in permutations(identity))
+    assert _cost(x, slots, got) <= best + 1e-9
+    assert slot_assignment(x + (3.0, -2.0), slots, identity) == got
+    rel, centred = x - x.mean(axis=0), slots - slots.mean(axis=0)
+    y = centred[list(got)]
+    for i in range(robots):
+        for j in range(i + 1, robots):
+            assert np.dot(rel[i] - rel[j], y[i] - y[j]) >= -1e-9
+    # robots on their slots keep them; a formation reached in any numbering is kept
+    assert slot_assignment(slots + 1.0, slots, identity) == identity
+    shuffled = tuple(int(k) for k in rng.permutation(robots))
+    assert slot_assignment(slots[list(shuffled)], slots, shuffled) == shuffled
+
+
+def test_the_triangle_apex_goes_to_the_top_of_the_column(paper: ModuleType) -> None:
+    """Triangle -> vertical at the goal (the battery runs low there, the swarm heads home):
+    the apex (slot 0 of the triangle) takes the column's top slot (2) instead of crossing
+    down to slot 0 between the other two."""
+    ctl = paper.Controller()
+    x = ctl.start_positions()
+    battery = True
+    ctl.reset(x, {"battery": battery})
+    history = [(ctl.target, ctl.assignment)]
+    for _ in range(3000):
+        if ctl.at_target(x):  # the environment: low at the goal, recharged at home
+            if ctl.target == ((3, 3), "triangle"):
+                battery = False
+            elif ctl.target[0] == (0, 0):
+                battery = True
+        x = x + 0.01 * ctl.step(x, {"battery": battery})
+        if ctl.target != history[-1][0]:
+            history.append((ctl.target, ctl.assignment))
+    switches = [(s1, s2) for (t1, s1), (t2, s2) in zip(history, history[1:], strict=False)
+                if t1[1] == "triangle" and t2[1] == "vertical"]
+    assert switches, history
+    for before, after in switches:
+        assert after[before.index(0)] == 2, (before, after)
+
+
+# -- the controller checks what it is given (issue 12) -------------------------------------
+
+GUARD = """mission guard
+workspace 3 x 2 cell 1.0
+map
+  . . .
+  H # .
+end
+legend
+  H = home
+end
+swarm
+  robots 2
+  radius 0.05
+  separation 0.3
+  max_speed 2.0
+end
+formation pair = (-0.2, 0) (0.2, 0)
+start home pair
+guarantee always eventually home
+"""
+
+
+@pytest.fixture(scope="module")
+def guard(tmp_path_factory: pytest.TempPathFactory) -> ModuleType:
+    return build_module(tmp_path_factory.mktemp("guard"), text=GUARD, name="guard_ctl")
+
+
+@pytest.mark.parametrize("positions, message", [
+    ([[0.3, 0.5], [1.2, 0.5]], r"robot 1 at \(1.200, 0.500\) is inside obstacle cell \(1, 0\)"),
+    ([[0.3, 0.5], [0.98, 0.5]], r"robot 1 at \(0.980, 0.500\) overlaps obstacle cell \(1, 0\)"),
+    ([[0.02, 0.5], [0.7, 0.5]], r"robot 0 at \(0.020, 0.500\) leaves the workspace"),
+    ([[0.45, 0.5], [0.55, 0.5]], "robots 0 and 1 are 0.100 m apart; the mission's separation"),
+    ([[0.5, 0.5], [0.5, 0.5]], "robots 0 and 1 are 0.000 m apart"),
+    (np.array([[0.3, 0.5], [0.7, 0.5]]) + 1j, "real numbers in metres; got an array of complex"),
+    (np.ones((2, 2), dtype=bool), "real numbers in metres; got an array of bool"),
+    ([[0.3, None], [0.7, 0.5]], "real numbers in metres; got an array of object"),
+])
+def test_reset_checks_every_robot_and_every_pair(guard: ModuleType, positions: object,
+                                                 message: str) -> None:
+    with pytest.raises(ValueError, match=message):
+        guard.Controller().reset(positions, {})
+
+
+def test_reset_accepts_measured_positions_within_the_tolerance(guard: ModuleType) -> None:
+    ctl = guard.Controller()
+    x = ctl.start_positions()
+    np.testing.assert_allclose(x, [[0.3, 0.5], [0.7, 0.5]])
+    ctl.reset(x + [[0.0, 5e-4], [-5e-4, 0.0]], {})
+    ctl.reset([[0.3, 0.5], [0.9496, 0.5]], {})  # 0.4 mm into the obstacle: measurement noise
+    ctl.reset(np.array([[0, 0], [1, 1]]) * 0 + np.array([[0.3, 0.5], [0.7, 0.5]]), {})
+
+
+@pytest.mark.parametrize("override, message", [
+    ({"robots": 5}, "robots=5 changes what synthesis verified: the mission was checked with "
+                    "robots = 2; set it in the .swarm file and recompile"),
+    ({"separation": 10}, "separation=10 changes what synthesis verified"),
+    ({"goal_tolerance": 100}, "goal_tolerance=100 changes what synthesis verified"),
+    ({"max_speed": 9.0}, "max_speed=9.0 changes what synthesis verified"),
+    ({"max_speed": "fast"}, "max_speed must be a number; got 'fast'"),
+    ({"slack_weight": -1.0}, "slack_weight must be >= 0; got -1.0"),
+])
+def test_overrides_are_checked_and_may_not_undo_what_was_verified(
+        guard: ModuleType, override: dict[str, object], message: str) -> None:
+    with pytest.raises(ValueError, match=message):
+        guard.Controller(**override)
+
+
+def test_overrides_that_keep_the_verified_closed_loop_are_accepted(guard: ModuleType) -> None:
+    for override in ({"max_speed": 2.0}, {"solver": "qpoases"}, {"clf": "paper"},
+                     {"on_assumption_violation": "hold"}):
+        guard.Controller(**override)
+
+
+def test_a_swarm_pushed_off_its_path_raises_or_is_steered_back(guard: ModuleType) -> None:
+    ctl = guard.Controller()
+    x = ctl.start_positions()
+    ctl.reset(x, {})
+    with pytest.raises(guard.OffPath, match=r"centroid \(0.500, 1.500\) is in cell \(0, 1\), "
+                                            r"off its move from \(0, 0\) to \(0, 0\)"):
+        ctl.step(x + [0.0, 1.0], {})
+    assert issubclass(guard.OffPath, guard.AssumptionViolation)
+    held = guard.Controller(on_assumption_violation="hold")
+    held.reset(x, {})
+    y = x + [0.0, 1.0]
+    for _ in range(400):
+        y = y + 0.01 * held.step(y, {})
+    assert held.violations[0].startswith("the swarm's centroid (0.500, 1.500) is in cell (0, 1)")
+    assert held.program.workspace.cell_of(y.mean(axis=0)) == (0, 0)
+    assert held.stats["qp_failures"] == 0
+
+
+arrays = st.one_of(
+    hnp.arrays(st.sampled_from([np.float64, np.float32, np.int64, np.bool_, np.complex128]),
+               st.sampled_from([(2, 2), (3, 2), (2, 3), (2,), ()])),
+    st.lists(st.lists(st.floats(-1.0, 4.0, allow_nan=False), min_size=2, max_size=2),
+             min_size=2, max_size=2))
+
+
+@settings(max_examples=150, deadline=None)
+@given(positions=arrays)
+@pytest.mark.filterwarnings("ignore:overflow:RuntimeWarning")  # positions of 1e19 m
+def test_any_array_is_refused_with_a_value_error_or_gets_a_bounded_command(
+        guard: ModuleType, positions: object) -> None:
+    ctl = guard.Controller(on_assumption_violation="hold")
+    try:
+        ctl.reset(positions, {})
+    except ValueError:
+        pass
+    ctl.reset(ctl.start_positions(), {})
+    try:
+        u = ctl.step(positions, {})
+    except ValueError:
+        return
+    assert u.shape == (2, 2) and np.isfinite(u).all()
+    assert np.all(np.linalg.norm(u, axis=1) <= 2.0 + 1e-9)

@@ -11,7 +11,7 @@ from missions import random_missions
 from swarmspec import synthesis as synth
 from swarmspec.frontend import load
 
-tulip_backend = pytest.importorskip("swarmspec.tulip_backend")
+tulip_backend = pytest.importorskip("swarmspec.synthesis.tulip_backend")
 pytest.importorskip("tulip")
 
 warnings.filterwarnings("ignore")
@@ -22,7 +22,7 @@ warnings.filterwarnings("ignore")
 def test_specs_agree(path):
     m = load(path).mission
     assert m is not None
-    ours = synth.synthesize(m, backend="explicit").realizable
+    ours = synth.synthesize(m).realizable
     assert tulip_backend.synthesize(m, strategy=False).realizable == ours
 
 

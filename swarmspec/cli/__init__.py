@@ -9,34 +9,24 @@ exactly one JSON document on stdout, whatever the outcome (`cli/output.py`).
 from __future__ import annotations
 
 import argparse
+import importlib
 import sys
 from collections.abc import Sequence
+from types import ModuleType
 from typing import NoReturn
 
 from swarmspec import __version__
-from swarmspec.cli import (
-    campaign,
-    check,
-    compile,
-    demo,
-    fmt,
-    graph,
-    lint,
-    lsp,
-    monitor,
-    simulate,
-    waypoint,
-)
+from swarmspec.cli import lint
 from swarmspec.cli.common import EXIT_CANNOT_RUN, EXIT_ERRORS, EXIT_OK
 from swarmspec.cli.output import usage_error
 
 __all__ = ["EXIT_CANNOT_RUN", "EXIT_ERRORS", "EXIT_OK", "build_parser", "main"]
 
-COMMANDS = (lint, fmt, demo, compile, simulate, campaign, monitor, waypoint, check, graph, lsp)
-"""Each command module's `add_parser(sub)` registers it; the order is the help's order."""
-
-COMMAND_NAMES: set[str] = set()
-"""The sub-commands' names, as `build_parser` registered them."""
+COMMANDS = {"lint": "lint", "fmt": "fmt", "demo": "demo", "compile": "compile",
+            "simulate": "simulate", "campaign": "campaign", "monitor": "monitor",
+            "demo-waypoint": "waypoint", "check": "check", "graph": "graph", "lsp": "lsp"}
+"""Command name -> its module in swarmspec.cli, whose `add_parser(sub)` registers it; the
+order is the help's order."""
 
 
 class UsageError(Exception):
@@ -55,16 +45,21 @@ class _Parser(argparse.ArgumentParser):
         raise UsageError(f"{self.prog}: error: {message}", self.format_usage())
 
 
-def build_parser() -> argparse.ArgumentParser:
+def command(name: str) -> ModuleType:
+    """The module of one command (imported on demand: `check` needs no code generator,
+    simulator or plotting, and does not pay for importing them)."""
+    return importlib.import_module(f"swarmspec.cli.{COMMANDS[name]}")
+
+
+def build_parser(commands: Sequence[str] = tuple(COMMANDS)) -> argparse.ArgumentParser:
     parser = _Parser(
         prog="swarmspec",
         description="Compile robot-swarm missions (.swarm files) into verified controllers.",
         epilog=lint.EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--version", action="version", version=f"swarmspec {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for command in COMMANDS:
-        command.add_parser(sub)
-    COMMAND_NAMES.update(sub.choices)
+    for name in commands:
+        command(name).add_parser(sub)
     return parser
 
 
@@ -75,14 +70,15 @@ def _wants_json(argv: Sequence[str]) -> bool:
 
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
-    parser = build_parser()
+    # a named command needs only its own module; anything else (help, errors) gets them all
+    parser = build_parser(argv[:1] if argv and argv[0] in COMMANDS else tuple(COMMANDS))
     try:
         args = parser.parse_args(argv)
     except UsageError as exc:
         print(exc.usage + str(exc), file=sys.stderr)
         if _wants_json(argv):
             command = next((a for a in argv if not a.startswith("-")), None)
-            usage_error(command if command in COMMAND_NAMES else None, str(exc))
+            usage_error(command if command in COMMANDS else None, str(exc))
         return EXIT_CANNOT_RUN
     if not getattr(args, "handler", None):
         parser.print_help()

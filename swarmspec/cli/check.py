@@ -1,11 +1,18 @@
-"""`swarmspec check FILE`: is the mission realizable? Sizes and per-stage times."""
+"""`swarmspec check FILE`: is the mission realizable? Sizes and per-stage times.
+
+On a terminal, a run longer than a second shows its stage and progress on one
+stderr line (redrawn in place, erased at the end); `--format json` reports the
+per-stage times, the cross-check's outcome and the peak memory.
+"""
 
 from __future__ import annotations
 
 import argparse
+import resource
 import sys
+import threading
 import time
-from typing import Any
+from typing import Any, TextIO
 
 from swarmspec import pipeline
 from swarmspec.cli.common import (
@@ -19,7 +26,7 @@ from swarmspec.cli.common import (
 )
 from swarmspec.cli.lint import add_stdin_filename
 from swarmspec.cli.output import Output, envelope
-from swarmspec.synthesis import BACKENDS, InternalError, SynthesisResult
+from swarmspec.synthesis import BACKENDS, GameTooLarge, InternalError, SynthesisResult
 
 EXAMPLES = """\
 examples:
@@ -41,28 +48,76 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     add_stdin_filename(p)
 
 
+class ProgressLine:
+    """The current stage on one line of `stream`, redrawn by a ticker thread, shown only on
+    a terminal and only once the run has taken longer than `delay` seconds."""
+
+    def __init__(self, stream: TextIO | None = None, delay: float = 1.0,
+                 every: float = 0.25) -> None:
+        stream = sys.stderr if stream is None else stream
+        self.stream, self.delay, self.every = stream, delay, every
+        self.enabled = bool(getattr(stream, "isatty", lambda: False)())
+        self.t0 = time.perf_counter()
+        self.text = "front end"
+        self.width = 0
+        self._stop = threading.Event()
+        self._lock = threading.Lock()
+        self._thread: threading.Thread | None = None
+
+    def __call__(self, stage: str, detail: str) -> None:
+        self.text = f"{stage}: {detail}" if detail else stage
+
+    def __enter__(self) -> ProgressLine:
+        if self.enabled:
+            self._thread = threading.Thread(target=self._tick, daemon=True)
+            self._thread.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join()
+        with self._lock:
+            if self.width:
+                self.stream.write("\r" + " " * self.width + "\r")
+                self.stream.flush()
+
+    def _tick(self) -> None:
+        while not self._stop.wait(self.every):
+            elapsed = time.perf_counter() - self.t0
+            if elapsed < self.delay:
+                continue
+            line = f"swarmspec check: {self.text} ({elapsed:.0f} s)"
+            with self._lock:
+                if self._stop.is_set():
+                    return
+                self.stream.write("\r" + line.ljust(self.width))
+                self.stream.flush()
+                self.width = max(self.width, len(line))
+
+
 @envelope("check")
 def run(args: argparse.Namespace, out: Output) -> int:
     """Synthesize; exit 0 realizable, 1 unrealizable or errors, 2 cannot run."""
     t0 = time.perf_counter()
-    checked = load(args.file, out, args.stdin_filename)
-    if isinstance(checked, int):
-        return checked
-    path = checked.source.name
-    front = time.perf_counter() - t0
-    try:
-        result = pipeline.synthesize(checked, backend=args.backend)
-    except ImportError as exc:
-        return out.cannot_run(f"the {args.backend} back end cannot run: {exc}")
-    except InternalError as exc:
-        print(f"internal error: {exc}", file=sys.stderr)
-        out.error = f"internal error: {exc}"
-        return EXIT_CANNOT_RUN
-    result.timings["front end"] = round(front, 4)
+    with ProgressLine() as progress:
+        checked = load(args.file, out, args.stdin_filename)
+        if isinstance(checked, int):
+            return checked
+        path = checked.source.name
+        try:
+            result = pipeline.synthesize(checked, backend=args.backend, progress=progress)
+        except (ImportError, GameTooLarge) as exc:
+            return out.cannot_run(f"the {args.backend} back end cannot run: {exc}")
+        except InternalError as exc:
+            print(f"internal error: {exc}", file=sys.stderr)
+            out.error = f"internal error: {exc}"
+            return EXIT_CANNOT_RUN
+    total = time.perf_counter() - t0
     if out.json:
-        out.result = report(path, result)
+        out.result = report(path, result, total)
     else:
-        print_report(path, result, time.perf_counter() - t0)
+        print_report(path, result, total)
     return EXIT_OK if result.realizable else EXIT_ERRORS
 
 
@@ -72,24 +127,58 @@ def print_report(path: str, result: SynthesisResult, total: float | None = None)
     print(f"  transition system: {result.states} states, {result.edges} edges")
     dropped = result.details.get("pruned_moves", 0)
     if dropped:
-        print(f"    ({dropped} geometrically possible moves dropped: in simulation the QP "
-              "does not carry them out within settle_time)")
+        print(f"    ({dropped} geometrically possible moves dropped: the controller does not "
+              "carry them out within settle_time from every arrival it accepts)")
+    reshuffled = result.details.get("reshuffled_switches", 0)
+    if reshuffled:
+        recovered = result.details.get("recovered_switches", 0)
+        print(f"    ({reshuffled} formation switches re-assign robots to slots; {recovered} of "
+              "them the controller carries out only that way, not with robot i in slot i)")
+    if "cross_check" in result.details:
+        print(f"  cross-check with the explicit game: {result.details['cross_check']}")
     if result.realizable:
         print(f"  strategy: {result.strategy_nodes} nodes")
         warn_if_vacuous(path, result)
     else:
         print_why(result, sys.stdout)
+        print_pruning(result)
     stages = ", ".join(f"{k} {v:.3f} s" for k, v in result.timings.items())
     print(f"  time: {stages}" + (f"; total {total:.3f} s" if total is not None else ""))
 
 
-def report(path: str, result: SynthesisResult) -> dict[str, Any]:
+def print_pruning(result: SynthesisResult) -> None:
+    """When the dropped moves are why the mission is unrealizable: which goal region the
+    start lost, the main reason and the fix."""
+    cause = result.details.get("pruning")
+    if not cause:
+        return
+    lost = cause["unreachable"]
+    head = (f"the dropped moves are the cause: the start can no longer reach "
+            f"{', '.join(repr(r) for r in lost)}" if lost else "the dropped moves are the cause")
+    print(f"  {head}")
+    print(f"    {cause['message']}")
+    print(f"    fix: {cause['fix']}")
+
+
+def peak_memory_mb() -> float:
+    """The process's peak resident memory so far, in MiB (Linux reports KiB)."""
+    return round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1)
+
+
+def report(path: str, result: SynthesisResult, total: float | None = None) -> dict[str, Any]:
     """The JSON report of `check --format json`."""
     why = result.explanation
     return {
         "file": path, "realizable": result.realizable, "backend": result.backend,
         "dfts": {"states": result.states, "edges": result.edges},
         "strategy_nodes": result.strategy_nodes, "timings": result.timings,
+        "pruned_moves": result.details.get("pruned_moves", 0),
+        "reshuffled_switches": result.details.get("reshuffled_switches", 0),
+        "recovered_switches": result.details.get("recovered_switches", 0),
+        "pruning": result.details.get("pruning"),
+        "total_seconds": None if total is None else round(total, 4),
+        "peak_memory_mb": peak_memory_mb(),
+        "cross_check": result.details.get("cross_check"),
         "explanation": None if why is None else {
             "kind": why.kind, "message": why.message,
             "core": [{"file": c.span.file, "line": c.span.line, "column": c.span.column,

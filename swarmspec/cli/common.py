@@ -7,7 +7,7 @@ import argparse
 import sys
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
-from typing import TextIO
+from typing import TYPE_CHECKING, TextIO
 
 from swarmspec import pipeline
 from swarmspec.cli.output import EXIT_CANNOT_RUN, EXIT_ERRORS, EXIT_OK, Output, error
@@ -16,7 +16,9 @@ from swarmspec.diagnostics import render_all, summary
 from swarmspec.limits import MAX_SIMULATION_STEPS
 from swarmspec.mission import Mission
 from swarmspec.source import SourceError, SourceFile, read_source, read_stream, stdin
-from swarmspec.synthesis import SynthesisResult
+
+if TYPE_CHECKING:
+    from swarmspec.synthesis import SynthesisResult
 
 __all__ = ["DT", "DURATION", "EXIT_CANNOT_RUN", "EXIT_ERRORS", "EXIT_OK", "SEED", "STDIN",
            "add_command", "display_name", "error", "expand", "in_range", "load", "print_why",

@@ -110,11 +110,12 @@ def simulate(module: ModuleType, mission: Mission, environment: Environment, *,
     target_cells = np.empty((steps, 2), dtype=np.int64)
     target_formations = np.empty(steps, dtype=np.int64)
     valuation_index = np.empty(steps, dtype=np.int64)
+    qp_modes = np.empty(steps, dtype=np.int8)
     formation_index = {name: k for k, name in enumerate(program.formation_names)}
     valuation_of = {v: k for k, v in enumerate(program.valuations)}
     (cell, formation) = ctl.target
     letters = _Letters(mission)
-    chosen = [(dict(inputs), cell, formation, 0.0)]
+    chosen = [(dict(inputs), cell, formation, 0.0, ctl.assignment)]
     reached_at: list[float | None] = [None]
     for k in range(steps):
         t = k * dt
@@ -128,13 +129,14 @@ def simulate(module: ModuleType, mission: Mission, environment: Environment, *,
         u = ctl.step(x, inputs)
         if ctl.stats["abstract_steps"] != before:
             (cell, formation) = ctl.target
-            chosen.append((dict(inputs), cell, formation, t))
+            chosen.append((dict(inputs), cell, formation, t, ctl.assignment))
             reached_at.append(None)
         positions[k] = x
         velocities[k] = u
         target_cells[k] = ctl.target[0]
         target_formations[k] = formation_index[ctl.target[1]]
         valuation_index[k] = valuation_of[tuple(inputs[n] for n in program.input_names)]
+        qp_modes[k] = module.qp_mode(ctl.last_qp)
         x = x + dt * u if plant is None else plant.move(x, u)
         if progress is not None and k % 100 == 0:
             progress(t)
@@ -147,7 +149,7 @@ def simulate(module: ModuleType, mission: Mission, environment: Environment, *,
         positions=positions, velocities=velocities, target_cells=target_cells,
         target_formations=target_formations, valuation_index=valuation_index, word=word,
         qp_solves=ctl.stats["qp_solves"], qp_failures=ctl.stats["qp_failures"],
-        assumption_violations=ctl.stats["assumption_violations"])
+        assumption_violations=ctl.stats["assumption_violations"], qp_modes=qp_modes)
 
 
 class _Letters:
@@ -158,9 +160,10 @@ class _Letters:
         self.props: dict[tuple[object, ...], tuple[str, ...]] = {}
 
     def make(self, step: int, inputs: Inputs, cell: tuple[int, int], formation: str,
-             time: float, reached: float | None) -> Letter:
+             time: float, assignment: tuple[int, ...], reached: float | None) -> Letter:
         cell = (int(cell[0]), int(cell[1]))
         key = (cell, formation, *inputs.values())
         if key not in self.props:
             self.props[key] = propositions(self.mission, cell, formation, inputs)
-        return Letter(step, inputs, cell, formation, time, reached, self.props[key])
+        return Letter(step, inputs, cell, formation, time, reached, self.props[key],
+                      assignment=tuple(int(i) for i in assignment))
