@@ -221,7 +221,7 @@ CODES: dict[str, str] = {
     "E212": "an input's initial value is not one of its values",
     "E213": "defines using defines (or regions using regions) more than 50 levels deep",
     "E214": "a formula larger than MAX_EXPANDED_SIZE once its defines are expanded",
-    "E215": "a game larger than MAX_GAME_POSITIONS (free cells x formations x valuations^2)",
+    "E215": "a game above MAX_GAME_STATES, or an input with more than MAX_INPUT_VALUES values",
     "W201": "an enumerated input with a single value",
     # E3xx: workspace, map and legend
     "E301": "a map row of the wrong width",

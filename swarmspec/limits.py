@@ -49,15 +49,27 @@ MAX_FORMATION_EXTENT = 10
 """Farthest a robot's disc may reach from the centroid, in cells (E410): the abstraction
 tests every cell a formation's bounding box covers, (2 x extent + 1)^2 of them."""
 
-MAX_GAME_POSITIONS = 2**21
-"""Largest game synthesis is asked to solve (E215): free cells x formations x input
-valuations x next valuations. Chosen by measurement: the explicit game, built on every
-run, peaks at about BYTES_PER_GAME_POSITION per position (docs/robustness.md), so this
-keeps `check` near 1 GB; one bool input more would quadruple it."""
+MAX_GAME_STATES = 2**22
+"""Largest game synthesis is asked to solve (E215), in abstract states: free cells x
+formations. Chosen by measurement (docs/performance.md): 1024 x 1024 x 3 (2.7 million
+states) peaks at 843 MB and takes about a minute, so this keeps `check` under about 1.4 GB."""
 
-BYTES_PER_GAME_POSITION = 500
-"""Peak memory of synthesis per game position, measured (400-465 B at 7 and 8 bool inputs),
-for the estimate E215 gives."""
+BYTES_PER_GAME_STATE = 320
+"""Peak memory of synthesis per abstract state, measured at 1024 x 1024 x 3, for the
+estimate E215 gives."""
+
+SECONDS_PER_GAME_STATE = 23e-6
+"""Wall time of `check` per abstract state, measured the same way (60.7 s for 2.7 million)."""
+
+MAX_INPUT_VALUES = 4096
+"""Most values one input may have (E215): the strategy's decision tables branch on every
+value. Measured: 10,000 values spend 6.4 s extracting the strategy, 30,000 spend 19 s."""
+
+MAX_SIMULATED_VALUATIONS = 4096
+"""Most input valuations `simulate` accepts: the simulator and its environments list the
+admissible valuations at every abstract step. Measured: 2^12 valuations simulate 20 s in
+3.3 s, 2^14 in 26 s, 2^16 did not finish in 300 s (synthesis keeps inputs symbolic and is
+not limited by this)."""
 
 MAX_SIMULATION_STEPS = 1_000_000
 """Most integration steps one `swarmspec simulate` run takes (--duration / --dt): the

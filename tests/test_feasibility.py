@@ -16,6 +16,7 @@ from swarmspec.abstraction.moves import MoveChecker, Start, worst_starts
 from swarmspec.frontend import load, load_text
 from swarmspec.mission import Mission
 from swarmspec.simulation.simulate import RandomEnvironment
+from swarmspec.source import SourceFile
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -256,3 +257,24 @@ def test_moves_grouped_by_their_surroundings_share_one_box() -> None:
                     cx, cy = int(cs[i]) * size, int(rs[i]) * size
                     boxes.add(tuple(round(v, 9) for v in (x0 - cx, y0 - cy, x1 - cx, y1 - cy)))
                 assert len(boxes) == 1, (mission.name, kind, f, k, first)
+
+
+def test_a_switch_between_two_names_for_one_shape_is_kept() -> None:
+    """Found by the grammar fuzzer: two formations with the same offsets made the switch
+    between them arrive before its first step, and the box shortcut indexed an empty trace
+    (IndexError out of `check`)."""
+    text = """mission twins
+workspace 3 x 1 cell 1.0
+swarm
+  robots 2
+end
+formation a = (-0.2, 0) (0.2, 0)
+formation b = (-0.2, 0) (0.2, 0)
+start (0,0) a
+region far = cells (2,0)
+guarantee always eventually (b & far)
+"""
+    checked = pipeline.lint_source(SourceFile("twins.swarm", text))
+    assert checked.ok, checked.diagnostics
+    result = pipeline.synthesize(checked)
+    assert result.realizable

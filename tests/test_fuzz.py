@@ -145,7 +145,7 @@ def test_hostile_inputs() -> None:
 
 LISTED = {"doubling defines, 25 levels": "E214", "cell 1e-300": "E309", "cell 1e300": "E309",
           "offsets 1e300": "E410", "offsets 1e5": "E410", "polygon_sides 1000000": "E404",
-          "robots 1000": "E404", "9 bool inputs": "E215", "12 bool inputs": "E215",
+          "robots 1000": "E404", "9 bool inputs": None, "12 bool inputs": None,
           "enum of 10,000 values": "E215", "robots \uff13": "E001",
           "reserved enum value": "E202", "syntax error and a semantic one": "E205",
           "comment in a map row": "E301", "start region holding an obstacle": None}
@@ -182,7 +182,7 @@ def lint_whole(text: str) -> pipeline.Checked:
 def test_grammar_missions_with_edge_numbers(rng: random.Random) -> None:
     """Front end and the abstraction's lint (the DFTS is built), never an internal error;
     whatever lints clean is within every limit the language promises."""
-    from swarmspec.limits import MAX_EXPANDED_SIZE, MAX_FORMATION_EXTENT, MAX_GAME_POSITIONS
+    from swarmspec.limits import MAX_EXPANDED_SIZE, MAX_FORMATION_EXTENT, MAX_GAME_STATES
 
     text = fuzz_inputs.grammar_mission(rng)
     checked = lint_whole(text)
@@ -190,11 +190,7 @@ def test_grammar_missions_with_edge_numbers(rng: random.Random) -> None:
     m = checked.mission
     if m is None:
         return
-    valuations = 1
-    for i in m.inputs:
-        valuations *= len(i.domain)
-    assert m.grid.columns * m.grid.rows * len(m.formations) * valuations ** 2 <= \
-        MAX_GAME_POSITIONS
+    assert m.grid.columns * m.grid.rows * len(m.formations) <= MAX_GAME_STATES
     for f in m.formations:
         assert all(max(abs(x), abs(y)) + m.params.radius <= MAX_FORMATION_EXTENT *
                    m.grid.cell_size for x, y in f.offsets)

@@ -672,29 +672,39 @@ def test_the_range_is_in_the_message() -> None:
 def test_a_formation_within_the_extent_is_fine() -> None:
     m = mission(BASE.replace("cell 1.0", "cell 0.05").replace("robots 3", "robots 3\n"
                                                                "  radius 0.01\n"
-                                                               "  separation 0.02"))
+                                                               "  separation 0.02")
+                + "control\n  goal_tolerance 0.01\n  formation_tolerance 0.01\nend\n")
     assert m.grid.cell_size == 0.05  # 0.35 m + 0.01 m = 7.2 cells: inside the 10 allowed
 
 
-@pytest.mark.parametrize("inputs, positions", [
-    ([f"input i{k} : bool" for k in range(12)], 10 * 2 * 4096 ** 2),  # MemoryError traceback
-    (["input e : {" + ", ".join(f"v{k}" for k in range(10_000)) + "}"], 10 * 2 * 10_000 ** 2),
-])
-def test_an_input_space_too_large_is_refused_before_any_game(inputs: list[str],
-                                                             positions: int) -> None:
-    d = one(BASE.replace("input battery : bool = true", "\n".join(inputs)).replace(
-        "assume always eventually battery", ""), "E215")
-    assert f"this mission's game has {positions:,} positions" in d.message
-    assert d.notes[0].message == "20 abstract states: 10 free cells x 2 formations"
+def test_an_input_with_too_many_values_is_refused_before_any_game() -> None:
+    """10,000 values spent 6.4 s extracting the strategy, and the file limit allows 500,000."""
+    values = ", ".join(f"v{k}" for k in range(10_000))
+    d = one(add(f"input e : {{{values}}}"), "E215")
+    assert d.message.startswith("input 'e' has 10,000 values, more than the 4,096")
+    mission(add("input e : {" + ", ".join(f"v{k}" for k in range(4096)) + "}"))
 
 
-def test_the_game_size_limit_is_a_bound_on_the_product() -> None:
-    from swarmspec.limits import MAX_GAME_POSITIONS
+def test_many_bool_inputs_are_no_longer_refused() -> None:
+    """Synthesis keeps inputs symbolic: twelve bool inputs (a MemoryError traceback once,
+    then E215 while the game listed valuations) are a small game."""
+    mission(add("\n".join(f"input i{k} : bool" for k in range(12))))
 
-    seven = "\n".join(f"input j{k} : bool" for k in range(7))  # 20 x 256^2 = 1,310,720
-    assert 20 * 256 ** 2 <= MAX_GAME_POSITIONS < 20 * 512 ** 2
-    mission(add(seven))
-    assert "E215" in codes(add(seven, "input j7 : bool"))
+
+def test_the_game_size_limit_is_on_abstract_states() -> None:
+    from swarmspec.limits import MAX_GAME_STATES
+
+    def grid(formations: int) -> str:
+        return ("mission m\nworkspace 1024 x 1024 cell 1.0\nswarm\n  robots 3\nend\n" +
+                "".join(f"formation f{k} = (-0.35, 0) (0, 0) (0.35, 0)\n"
+                        for k in range(formations)) +
+                "start (0,0) f0\nguarantee always eventually f1\n")
+
+    assert 1024 * 1024 * 4 <= MAX_GAME_STATES < 1024 * 1024 * 5
+    assert "E215" not in codes(grid(4))
+    d = one(grid(5), "E215")
+    assert "5,242,880 abstract states (1,048,576 free cells x 5 formations)" in d.message
+    assert "GB and" in d.message and d.span.line == 2
 
 
 def test_a_comment_in_a_map_row_is_explained_once() -> None:
@@ -716,4 +726,4 @@ def test_a_grid_whose_cell_count_overflows_a_float() -> None:
     """Found by benchmarks/fuzz.py: `workspace 1e300 x 4294967296` was E000 (OverflowError)."""
     d = one(BASE.replace("workspace 4 x 3", "workspace 1e300 x 4294967296"), "E306")
     assert d.message == ("a 1e300 x 4294967296 grid has more than 10^309 cells; the limit is "
-                         "1,000,000")
+                         "1,048,576")

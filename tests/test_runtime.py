@@ -419,7 +419,7 @@ def test_reset_accepts_measured_positions_within_the_tolerance(guard: ModuleType
     ({"goal_tolerance": 100}, "goal_tolerance=100 changes what synthesis verified"),
     ({"max_speed": 9.0}, "max_speed=9.0 changes what synthesis verified"),
     ({"max_speed": "fast"}, "max_speed must be a number; got 'fast'"),
-    ({"slack_weight": -1.0}, "slack_weight must be >= 0; got -1.0"),
+    ({"slack_weight": -1.0}, "slack_weight must be >= 0 and <= 1,000,000; got -1.0"),
 ])
 def test_overrides_are_checked_and_may_not_undo_what_was_verified(
         guard: ModuleType, override: dict[str, object], message: str) -> None:

@@ -72,6 +72,21 @@ def test_run_lengths_that_could_not_judge_the_mission(capsys: pytest.CaptureFixt
     assert code == 2 and message in err
 
 
+def test_a_mission_with_more_valuations_than_the_simulator_lists_is_refused(
+        capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    """Thirteen bool inputs: `check` decides it in about a second (inputs are symbolic), but
+    the simulator lists every valuation at every abstract step and ran for minutes."""
+    text = Path(PAPER).read_text("utf-8").replace(
+        "input battery : bool = true",
+        "input battery : bool = true\n" + "".join(f"input s{k} : bool\n" for k in range(12)))
+    spec = tmp_path / "sensors.swarm"
+    spec.write_text(text, encoding="utf-8")
+    code, err = run(capsys, "simulate", str(spec), "--out", str(tmp_path))
+    assert code == 2, err
+    assert "this mission has 8,192 (the limit is 4,096)" in err and "Traceback" not in err
+    assert main(["check", str(spec)]) == 0
+
+
 def test_a_bad_scenario_names_the_file_and_the_key(capsys: pytest.CaptureFixture[str],
                                                    tmp_path: Path) -> None:
     scenario = tmp_path / "s.json"

@@ -195,8 +195,10 @@ class MoveChecker:
         if boxed_key in self._boxed:
             return self._boxed[boxed_key]
         result = None
-        if self.shortcut:
-            trace = self._free(a, b, start, key)
+        trace = self._free(a, b, start, key) if self.shortcut else None
+        # a move that has arrived before its first step (a switch between formations with
+        # the same offsets) has no samples to replay: it is simulated in its boxes
+        if trace is not None and len(trace.x):
             shift = x0 - np.asarray(self.mission.grid.center(a[0])) - trace.x[0]
             result = _replay(trace, shift, *_relative_boxes(
                 self.mission.grid.center(a[0]), old, new), self.params.max_barrier_rate)

@@ -28,7 +28,7 @@ from swarmspec.cli.common import (
     error,
     in_range,
     realizable,
-    run_length_problem,
+    simulation_problem,
     warn_if_vacuous,
 )
 from swarmspec.cli.output import Output
@@ -203,7 +203,7 @@ def _campaign(args: argparse.Namespace) -> int:
     if isinstance(targets, int):
         return targets
     for target in targets:
-        problem = run_length_problem(args.duration, args.dt, target.mission)
+        problem = simulation_problem(args.duration, args.dt, target.mission)
         if problem is not None:
             error(f"{target.mission.file}: {problem}")
             return EXIT_CANNOT_RUN

@@ -4,6 +4,7 @@ diagnostics, loading a mission."""
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
@@ -13,7 +14,7 @@ from swarmspec import pipeline
 from swarmspec.cli.output import EXIT_CANNOT_RUN, EXIT_ERRORS, EXIT_OK, Output, error
 from swarmspec.controller.params import Param
 from swarmspec.diagnostics import render_all, summary
-from swarmspec.limits import MAX_SIMULATION_STEPS
+from swarmspec.limits import MAX_SIMULATED_VALUATIONS, MAX_SIMULATION_STEPS
 from swarmspec.mission import Mission
 from swarmspec.source import SourceError, SourceFile, read_source, read_stream, stdin
 
@@ -22,7 +23,7 @@ if TYPE_CHECKING:
 
 __all__ = ["DT", "DURATION", "EXIT_CANNOT_RUN", "EXIT_ERRORS", "EXIT_OK", "SEED", "STDIN",
            "add_command", "display_name", "error", "expand", "in_range", "load", "print_why",
-           "read_input", "realizable", "run_length_problem", "synthesized", "warn_if_vacuous"]
+           "read_input", "realizable", "simulation_problem", "synthesized", "warn_if_vacuous"]
 
 STDIN = "-"
 """The file argument that means standard input."""
@@ -55,8 +56,19 @@ SEED = Param(None, "seed of the random environment", kind="integer", minimum=0,
              maximum=2**32 - 1)
 
 
-def run_length_problem(duration: float, dt: float, mission: Mission) -> str | None:
-    """Why `duration` at `dt` is no run to judge the mission by, or None."""
+def simulation_problem(duration: float, dt: float, mission: Mission) -> str | None:
+    """Why the mission cannot be simulated, or `duration` at `dt` is no run to judge it by,
+    or None."""
+    valuations = math.prod(len(i.domain) for i in mission.inputs)
+    if valuations > MAX_SIMULATED_VALUATIONS:
+        where = next(i.span for k, i in enumerate(mission.inputs)
+                     if math.prod(len(j.domain) for j in mission.inputs[:k + 1])
+                     > MAX_SIMULATED_VALUATIONS)
+        return (f"{where.file}:{where.line}:{where.column}: the simulator lists every input "
+                f"valuation, and this mission has "
+                f"{valuations:,} (the limit is {MAX_SIMULATED_VALUATIONS:,}): `check` and "
+                "`compile` handle it, but drive the compiled controller from your own "
+                "environment, or simulate a variant with fewer inputs")
     settle = mission.params.settle_time
     if duration < settle:
         return (f"--duration {duration:g} s is shorter than one abstract step (settle_time "

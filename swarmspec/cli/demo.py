@@ -7,7 +7,7 @@ from pathlib import Path
 
 from swarmspec import pipeline
 from swarmspec.cli import check, lint, simulate
-from swarmspec.cli.common import EXIT_ERRORS, add_command, load, run_length_problem
+from swarmspec.cli.common import EXIT_ERRORS, add_command, load, simulation_problem
 from swarmspec.cli.output import Output
 from swarmspec.codegen import emit
 from swarmspec.diagnostics import summary
@@ -39,7 +39,7 @@ def run(args: argparse.Namespace) -> int:
         return checked
     mission = checked.mission
     assert mission is not None
-    problem = run_length_problem(args.duration, 0.01, mission)
+    problem = simulation_problem(args.duration, 0.01, mission)
     if problem is not None:
         return report.cannot_run(problem)
     print(f"{args.file}: ok ({summary(checked.diagnostics)})")

@@ -17,7 +17,7 @@ from swarmspec.cli.common import (
     add_command,
     in_range,
     load,
-    run_length_problem,
+    simulation_problem,
     synthesized,
 )
 from swarmspec.cli.output import Output, envelope
@@ -146,7 +146,7 @@ def run(args: argparse.Namespace, output: Output) -> int:
     env = environment(args.inputs, args.seed, checked.mission, output)
     if isinstance(env, int):
         return env
-    problem = run_length_problem(args.duration, args.dt, checked.mission)
+    problem = simulation_problem(args.duration, args.dt, checked.mission)
     if problem is not None:
         return output.cannot_run(problem)
     perturbation = disturbance(args.perturb, args.seed, args.dt)
