@@ -1,4 +1,4 @@
-"""The front end's numeric limits, in one place.
+"""The numeric limits of swarmspec's input, in one place.
 
 Each limit keeps absurd input cheap and every later stage safe from deep
 recursion; docs/diagnostics.md lists them with the diagnostic each one raises.
@@ -7,6 +7,18 @@ Standard library only, and nothing from swarmspec: every module may import it.
 
 MAX_FILE_BYTES = 4 * 1024 * 1024
 """Largest mission read from a file or analysed as text (E009, exit code 2 for a file)."""
+
+MAX_READ_WAIT = 10.0
+"""Seconds a pipe, FIFO or device may take to send a whole mission before it is refused."""
+
+MAX_SUGGESTIONS = 200
+"""Most distinct unknown names given a "did you mean" hint in one file (each hint compares
+the name with every declared one)."""
+
+MAX_TOKENS = 30_000
+"""Most words and symbols a mission may hold outside its map (E011): the parser takes some
+20 microseconds for each, so this keeps `lint` within a second or two; map rows are one
+token however large."""
 
 MAX_ERRORS = 25
 """Most syntax errors reported for one file before the parser stops recovering."""
@@ -17,11 +29,51 @@ MAX_NESTING = 100
 MAX_EXPANDED_NESTING = 2 * MAX_NESTING
 """Deepest formula accepted once defines are expanded (later stages recurse over it, E005)."""
 
+MAX_EXPANDED_SIZE = 10_000
+"""Most operators and atoms one assumption or guarantee may have once its defines are
+expanded (E214). Checked before expanding, in time linear in the file: doubling defines
+(`define d2 = d1 & d1`...) grow exponentially, and every later stage walks the expansion."""
+
 MAX_DEFINE_DEPTH = 50
 """Longest chain of defines using defines (or regions using regions, E213)."""
 
 MAX_CELLS = 1024 * 1024
 """Largest grid accepted, columns x rows (E306)."""
+
+MIN_CELL_SIZE = 0.001
+MAX_CELL_SIZE = 1000.0
+"""The cell sizes accepted, in metres (E309): every length of a mission is compared with the
+cell, so these bound the numbers the geometry and the QP see."""
+
+MAX_FORMATION_EXTENT = 10
+"""Farthest a robot's disc may reach from the centroid, in cells (E410): the abstraction
+tests every cell a formation's bounding box covers, (2 x extent + 1)^2 of them."""
+
+MAX_GAME_STATES = 2**22
+"""Largest game synthesis is asked to solve (E215), in abstract states: free cells x
+formations. Chosen by measurement (docs/performance.md): 1024 x 1024 x 3 (2.7 million
+states) peaks at 843 MB and takes about a minute, so this keeps `check` under about 1.4 GB."""
+
+BYTES_PER_GAME_STATE = 320
+"""Peak memory of synthesis per abstract state, measured at 1024 x 1024 x 3, for the
+estimate E215 gives."""
+
+SECONDS_PER_GAME_STATE = 23e-6
+"""Wall time of `check` per abstract state, measured the same way (60.7 s for 2.7 million)."""
+
+MAX_INPUT_VALUES = 4096
+"""Most values one input may have (E215): the strategy's decision tables branch on every
+value. Measured: 10,000 values spend 6.4 s extracting the strategy, 30,000 spend 19 s."""
+
+MAX_SIMULATED_VALUATIONS = 4096
+"""Most input valuations `simulate` accepts: the simulator and its environments list the
+admissible valuations at every abstract step. Measured: 2^12 valuations simulate 20 s in
+3.3 s, 2^14 in 26 s, 2^16 did not finish in 300 s (synthesis keeps inputs symbolic and is
+not limited by this)."""
+
+MAX_SIMULATION_STEPS = 1_000_000
+"""Most integration steps one `swarmspec simulate` run takes (--duration / --dt): the
+record keeps every step's positions and velocities."""
 
 MAX_TRUTH_TABLE_ATOMS = 12
 """Most atoms lint enumerates a truth table over; a larger guarantee is not checked."""

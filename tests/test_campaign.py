@@ -261,7 +261,7 @@ def test_killed_campaign_resumes_without_rerunning(tmp_path: Path) -> None:
     out = tmp_path / "c"
     command = [sys.executable, "-c", "import sys; from swarmspec.cli import main; "
                "sys.exit(main())", "campaign", PAPER, "--runs", "40",
-               "--duration", "2", "--workers", "0", "--out", str(out), "--no-figures"]
+               "--duration", "4", "--workers", "0", "--out", str(out), "--no-figures"]
     proc = subprocess.Popen(command, cwd=ROOT, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL)
     record = out / FILE

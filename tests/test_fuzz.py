@@ -1,39 +1,34 @@
 """Fuzzing the front end: whatever the input, the outcome is a Mission or a list of
 diagnostics with valid spans, never an exception.
 
-Inputs: random text, random bytes (through a real file), random token soup, and mutated
-versions of every specs/*.swarm file (globbed: new example missions are picked up).
-About 2,400 examples in all; the whole file runs in well under a minute.
+Inputs: random text, random bytes (through a real file), random token soup, mutated
+versions of every specs/*.swarm file (globbed: new example missions are picked up), specs
+with edge numbers or absurd nesting, and grammar-built missions with hostile numbers through
+the abstraction's lint (and, with sane numbers, through synthesis). The generators are in
+fuzz_inputs.py, shared with the 100,000-input campaign `benchmarks/fuzz.py`. About 3,300
+examples in all; the whole file runs in about a minute.
 """
 
 from __future__ import annotations
 
+import random
 import tempfile
 from pathlib import Path
 
+import fuzz_inputs
+from fuzz_inputs import SPEC_TEXTS, SPECS, TOKENS
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from swarmspec import formula as fm
+from swarmspec import pipeline
 from swarmspec.diagnostics import Diagnostic, Span, render_all, render_json
 from swarmspec.frontend import FrontEndResult, SourceError, load, load_text
 from swarmspec.mission import Mission
-
-ROOT = Path(__file__).resolve().parent.parent
-SPECS = sorted((ROOT / "specs").glob("*.swarm"))
-SPEC_TEXTS = [p.read_text("utf-8") for p in SPECS]
+from swarmspec.source import SourceFile
 
 FUZZ = settings(max_examples=600, deadline=None, database=None,
                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
-
-TOKENS = [
-    "mission", "workspace", "x", "cell", "map", "end", "legend", "region", "cells", "rect",
-    "swarm", "formation", "only", "in", "input", "bool", "define", "start", "assume",
-    "guarantee", "control", "robots", "radius", "separation", "mu", "settle_time",
-    "always", "eventually", "next", "X", "G", "F", "[]", "<>", "!", "not", "&", "and", "|",
-    "or", "->", "<->", "==", "!=", "=", "(", ")", "{", "}", ",", ":", "..", "#", ".", "true",
-    "false", "home", "goal", "obstacle", "line", "battery", "class", "None", "__import__",
-    "0", "1", "-0.35", "1e999", "3", "0.5", "H", "G", "\n", "\n", "\n", " ", " ", "\t", "\r\n",
-]
 
 
 def check_span(span: Span, lines: list[str], name: str) -> None:
@@ -99,38 +94,17 @@ def test_random_bytes_through_a_file(data: bytes) -> None:
     check(result.source.text, result, str(path))
 
 
-@st.composite
-def mutated_spec(draw: st.DrawFn) -> str:
-    text = draw(st.sampled_from(SPEC_TEXTS))
-    for _ in range(draw(st.integers(1, 4))):
-        op = draw(st.sampled_from(["delete", "insert", "replace", "duplicate_line",
-                                   "drop_line", "swap_lines"]))
-        n = len(text)
-        at = draw(st.integers(0, n))
-        if op == "delete":
-            text = text[:at] + text[at + draw(st.integers(1, 30)):]
-        elif op in ("insert", "replace"):
-            payload = draw(st.one_of(st.sampled_from(TOKENS), st.text(max_size=5)))
-            cut = at + (len(payload) if op == "replace" else 0)
-            text = text[:at] + payload + text[cut:]
-        else:
-            lines = text.split("\n")
-            k = draw(st.integers(0, len(lines) - 1))
-            if op == "duplicate_line":
-                lines.insert(k, lines[k])
-            elif op == "drop_line":
-                del lines[k]
-            else:
-                j = draw(st.integers(0, len(lines) - 1))
-                lines[k], lines[j] = lines[j], lines[k]
-            text = "\n".join(lines)
-    return text
-
-
 @settings(FUZZ, max_examples=900)
-@given(mutated_spec())
-def test_mutated_specs(text: str) -> None:
-    analyse(text)
+@given(st.randoms(use_true_random=False))
+def test_mutated_specs(rng: random.Random) -> None:
+    analyse(fuzz_inputs.mutated_spec(rng))
+
+
+@settings(FUZZ, max_examples=200)
+@given(st.randoms(use_true_random=False))
+def test_edge_numbers_and_deep_nesting(rng: random.Random) -> None:
+    analyse(fuzz_inputs.edge_numbers(rng))
+    analyse(fuzz_inputs.deep_nesting(rng))
 
 
 def test_every_spec_is_valid() -> None:
@@ -167,3 +141,68 @@ def test_hostile_inputs() -> None:
     ]
     for text in cases:
         analyse(text)
+
+
+LISTED = {"doubling defines, 25 levels": "E214", "cell 1e-300": "E309", "cell 1e300": "E309",
+          "offsets 1e300": "E410", "offsets 1e5": "E410", "polygon_sides 1000000": "E404",
+          "robots 1000": "E404", "9 bool inputs": None, "12 bool inputs": None,
+          "enum of 10,000 values": "E215", "robots \uff13": "E001",
+          "reserved enum value": "E202", "syntax error and a semantic one": "E205",
+          "comment in a map row": "E301", "start region holding an obstacle": None}
+
+
+def test_every_case_the_issue_lists_answers_with_its_diagnostic() -> None:
+    """Issue 12's list, through the front end and the abstraction's lint, each in well under
+    the 2 s `lint` may take (several used to hang or end in E000)."""
+    import time
+
+    cases = fuzz_inputs.listed_cases()
+    assert set(cases) == set(LISTED)
+    for name, text in cases.items():
+        start = time.perf_counter()
+        checked = lint_whole(text)
+        assert time.perf_counter() - start < 2.0, name
+        found = {d.code for d in checked.diagnostics if d.is_error}
+        expected = LISTED[name]
+        assert (expected in found) if expected else checked.ok, (name, found)
+
+
+# --- grammar-based: whole missions, every number drawn from the edges of its range ----------
+
+def lint_whole(text: str) -> pipeline.Checked:
+
+    checked = pipeline.lint_source(SourceFile("f.swarm", text))
+    for d in checked.diagnostics:
+        assert d.code != "E000", d.message
+    return checked
+
+
+@settings(FUZZ, max_examples=250)
+@given(st.randoms(use_true_random=False))
+def test_grammar_missions_with_edge_numbers(rng: random.Random) -> None:
+    """Front end and the abstraction's lint (the DFTS is built), never an internal error;
+    whatever lints clean is within every limit the language promises."""
+    from swarmspec.limits import MAX_EXPANDED_SIZE, MAX_FORMATION_EXTENT, MAX_GAME_STATES
+
+    text = fuzz_inputs.grammar_mission(rng)
+    checked = lint_whole(text)
+    analyse(text)  # spans and rendering, as for every other fuzzed text
+    m = checked.mission
+    if m is None:
+        return
+    assert m.grid.columns * m.grid.rows * len(m.formations) <= MAX_GAME_STATES
+    for f in m.formations:
+        assert all(max(abs(x), abs(y)) + m.params.radius <= MAX_FORMATION_EXTENT *
+                   m.grid.cell_size for x, y in f.offsets)
+    m.params.validate()
+    assert all(sum(1 for _ in fm.walk(c.body)) <= MAX_EXPANDED_SIZE for c in m.guarantees)
+
+
+@settings(FUZZ, max_examples=12)
+@given(st.randoms(use_true_random=False))
+def test_grammar_missions_synthesize_without_a_traceback(rng: random.Random) -> None:
+    """`check` on what lints clean: a verdict, never an exception."""
+    checked = lint_whole(fuzz_inputs.grammar_mission(rng, sane=True))
+    if checked.mission is not None:
+        result = pipeline.synthesize(checked)
+        assert result.realizable == (result.strategy is not None)

@@ -402,8 +402,25 @@ def test_huge_number_is_an_error_not_a_crash() -> None:
 def test_start_on_an_obstacle() -> None:
     d = one(BASE.replace("start home line", "start (1,1) line"), "E501")
     assert d.message == "start cell (1, 1) is an obstacle"
-    assert "E501" in codes(add("region mid = rect (0,1) .. (3,1)").replace("start home line",
-                                                                           "start mid line"))
+    walls = one(add("region walls = cells (1,1) (2,1)").replace("start home line",
+                                                                 "start walls line"), "E501")
+    assert walls.message == "every cell of start region 'walls' is an obstacle"
+
+
+def test_a_start_region_holding_obstacles_starts_in_its_free_cells() -> None:
+    """Issue 12: docs/language.md promises regions may hold obstacles; `start` with one
+    used to be E501."""
+    m = mission(add("region mid = rect (0,1) .. (3,1)").replace("start home line",
+                                                                "start mid line"))
+    assert m.start.cells == ((0, 1), (3, 1))
+
+
+def test_reserved_words_are_not_enum_values() -> None:
+    d = one(add("input mode : {idle, always}"), "E202")
+    assert d.message == "'always' is a reserved word and cannot be a value of input 'mode'"
+    assert [x.code for x in diagnostics(add("input mode : {idle, always, next}"))] == ["E202"] * 2
+    flag = one(add("input flag : {true, off}"), "E202")
+    assert flag.suggestion == "for a yes/no signal declare 'input NAME : bool'"
 
 
 def test_start_outside_the_grid() -> None:
@@ -502,6 +519,7 @@ def test_language_reference_lists_every_parameter_and_default() -> None:
             assert listed == set(param.choices), key
         else:
             assert float(default.strip("`")) == defaults[key], key
+            assert param.range_text() in rows[key][4], key  # the range lint enforces (E404)
 
 
 def test_language_reference_lists_the_reserved_words() -> None:
@@ -542,3 +560,170 @@ def test_two_glyphs_one_region_and_a_byte_order_mark() -> None:
     text = "\ufeff" + BASE.replace("  G = goal\n", "  G = goal\n  K = goal\n").replace(
         "H . . .", "H . . K")
     assert mission(text).region("goal").cells == {(3, 2), (3, 0)}
+
+
+# --- issue 12: the semantic checks run past a syntax error -----------------------------------
+
+def test_a_syntax_error_does_not_hide_the_semantic_errors() -> None:
+    """Reproduction: one syntax error used to hide every semantic error of the file."""
+    text = BASE.replace("start home line", "start home line\nworkspace oops") \
+        + "guarantee always eventually gaol\n"
+    found = [(d.code, d.span.line) for d in diagnostics(text) if d.is_error]
+    assert found == [("E001", 19), ("E205", 22)]
+    assert load_text(text, "t.swarm").mission is None
+
+
+def test_what_a_broken_statement_declares_is_not_reported_unknown() -> None:
+    # The broken formation, region, input and legend entry would declare these names:
+    # "unknown formation 'column'" etc. would only repeat the syntax errors.
+    text = (BASE.replace("formation column = (0, -0.35) (0, 0) (0, 0.35)",
+                         "formation column = (0, -0.35) (0, 0) (0, 0.35")
+            .replace("  G = goal", "  G = goal goal")
+            .replace("input battery : bool = true", "input battery : bool = maybe yes")
+            + "region dock = cells (0,0\nformaton spare = (0, 0)\n"
+              "guarantee always (dock | spare -> battery)\n")
+    assert [d.code for d in diagnostics(text)] == ["E001", "E008", "E001", "E008", "E007"]
+
+
+def test_a_broken_swarm_key_is_not_also_missing() -> None:
+    text = BASE.replace("robots 3", "robots \uff13")
+    (diag,) = diagnostics(text)
+    assert diag.code == "E001" and diag.suggestion == "write '3'"
+    assert "U+FF13 (FULLWIDTH DIGIT THREE)" in diag.notes[0].message
+
+
+@pytest.mark.parametrize("gone", ["workspace 4 x 3 cell 1.0", "start home line",
+                                  "mission m", "formation line = (-0.35, 0) (0, 0) (0.35, 0)"])
+def test_a_broken_statement_is_not_also_missing(gone: str) -> None:
+    broken = gone.replace(" ", " ?", 1)
+    text = BASE.replace(gone, broken)
+    if gone.startswith("formation"):
+        text = text.replace("start home line", "start home column")
+    assert [d.code for d in diagnostics(text)] == ["E001"]
+
+
+def test_a_broken_block_is_not_also_missing() -> None:
+    text = BASE.replace("swarm\n  robots 3\nend", "swarm ?\n  robots 3\nend")
+    assert [d.code for d in diagnostics(text)] == ["E001"]
+    text = BASE.replace("legend\n", "legend ?\n")
+    assert [d.code for d in diagnostics(text)] == ["E001"]  # no E303 for H and G
+
+
+def doubling_defines(levels: int) -> str:
+    return add("define d0 = home", *(f"define d{k} = d{k - 1} & d{k - 1}"
+                                     for k in range(1, levels + 1)),
+               f"guarantee always eventually d{levels}")
+
+
+@pytest.mark.parametrize("levels", [13, 25, 2000])
+def test_doubling_defines_are_refused_in_linear_time(levels: int) -> None:
+    """Reproduction: 25 levels of `define dk = dk-1 & dk-1` (901 bytes) hung lint."""
+    import time
+
+    start = time.perf_counter()
+    found = diagnostics(doubling_defines(levels))
+    assert time.perf_counter() - start < 5.0
+    # Where the excess starts (d13: 2 x 8,191 + 1 nodes) and the clause it makes too large.
+    e214 = [d for d in found if d.code == "E214"]
+    assert [d.message for d in e214][0] == ("with its defines expanded define 'd13' has more "
+                                            "than 10,000 operators and atoms (the limit)")
+    assert e214[0].notes[0].message == "'d12' alone expands to 8,191 operators and atoms"
+    if levels > 13:
+        assert len(e214) == 2 and e214[1].span.line == e214[0].span.line + levels - 12
+
+
+def test_defines_under_the_expansion_limit_are_fine() -> None:
+    assert mission(doubling_defines(12)).guarantees[-1].body is not None
+
+
+def test_a_plain_formula_over_the_expansion_limit() -> None:
+    big = "(home & goal & battery)"  # 5 nodes; 2^11 copies under 2^11 - 1 '|': 12,287 nodes
+    for _ in range(11):
+        big = f"({big} | {big})"
+    d = one(add(f"guarantee always {big}"), "E214")
+    assert d.notes == ()
+
+
+# --- issue 12: every number has a range -------------------------------------------------------
+
+@pytest.mark.parametrize("old, new, code", [
+    ("cell 1.0", "cell 1e-300", "E309"),      # hung in geometry.box_stencil
+    ("cell 1.0", "cell 1e300", "E309"),       # 2,852 lines of CasADi debug output in check
+    ("(-0.35, 0) (0, 0) (0.35, 0)", "(-1e300, 0) (0, 0) (1e300, 0)", "E410"),  # hung
+    ("(-0.35, 0) (0, 0) (0.35, 0)", "(-1e5, 0) (0, 0) (1e5, 0)", "E410"),  # E000 MemoryError
+    ("robots 3", "robots 1000", "E404"),      # passed lint, then check hung
+    ("robots 3", "robots 3\n  radius 20", "E410"),
+    ("robots 3", "robots 3\n  max_speed 1e9", "E404"),
+    ("end\nformation", "end\ncontrol\n  polygon_sides 1000000\nend\nformation", "E404"),
+    ("end\nformation", "end\ncontrol\n  settle_time 0.01\nend\nformation", "E404"),
+])
+def test_extreme_numbers_get_a_diagnostic(old: str, new: str, code: str) -> None:
+    text = BASE.replace(old, new, 1)
+    assert text != BASE
+    assert code in codes(text)
+
+
+def test_the_range_is_in_the_message() -> None:
+    d = one(BASE.replace("end\nformation", "end\ncontrol\n  polygon_sides 1000000\nend\n"
+                                           "formation", 1), "E404")
+    assert d.message == "'polygon_sides' must be >= 3 and <= 256, not 1000000"
+
+
+def test_a_formation_within_the_extent_is_fine() -> None:
+    m = mission(BASE.replace("cell 1.0", "cell 0.05").replace("robots 3", "robots 3\n"
+                                                               "  radius 0.01\n"
+                                                               "  separation 0.02")
+                + "control\n  goal_tolerance 0.01\n  formation_tolerance 0.01\nend\n")
+    assert m.grid.cell_size == 0.05  # 0.35 m + 0.01 m = 7.2 cells: inside the 10 allowed
+
+
+def test_an_input_with_too_many_values_is_refused_before_any_game() -> None:
+    """10,000 values spent 6.4 s extracting the strategy, and the file limit allows 500,000."""
+    values = ", ".join(f"v{k}" for k in range(10_000))
+    d = one(add(f"input e : {{{values}}}"), "E215")
+    assert d.message.startswith("input 'e' has 10,000 values, more than the 4,096")
+    mission(add("input e : {" + ", ".join(f"v{k}" for k in range(4096)) + "}"))
+
+
+def test_many_bool_inputs_are_no_longer_refused() -> None:
+    """Synthesis keeps inputs symbolic: twelve bool inputs (a MemoryError traceback once,
+    then E215 while the game listed valuations) are a small game."""
+    mission(add("\n".join(f"input i{k} : bool" for k in range(12))))
+
+
+def test_the_game_size_limit_is_on_abstract_states() -> None:
+    from swarmspec.limits import MAX_GAME_STATES
+
+    def grid(formations: int) -> str:
+        return ("mission m\nworkspace 1024 x 1024 cell 1.0\nswarm\n  robots 3\nend\n" +
+                "".join(f"formation f{k} = (-0.35, 0) (0, 0) (0.35, 0)\n"
+                        for k in range(formations)) +
+                "start (0,0) f0\nguarantee always eventually f1\n")
+
+    assert 1024 * 1024 * 4 <= MAX_GAME_STATES < 1024 * 1024 * 5
+    assert "E215" not in codes(grid(4))
+    d = one(grid(5), "E215")
+    assert "5,242,880 abstract states (1,048,576 free cells x 5 formations)" in d.message
+    assert "GB and" in d.message and d.span.line == 2
+
+
+def test_a_comment_in_a_map_row_is_explained_once() -> None:
+    """Reproduction: a trailing comment in a map row gave 8 errors, none about comments."""
+    (d,) = diagnostics(BASE.replace("  . # # .", "  . # # .   # the wall"))
+    assert (d.code, d.span.column) == ("E301", 13)
+    assert "cannot hold a comment" in d.message
+    (line,) = diagnostics(BASE.replace("map\n", "map\n  # top row first\n"))
+    assert line.code == "E301"
+
+
+def test_a_formation_with_a_bad_offset_is_not_also_unknown() -> None:
+    """Found by the grammar fuzzer: "'line' is a formation, not a formation"."""
+    text = BASE.replace("formation line = (-0.35, 0)", "formation line = (-1e999, 0)")
+    assert [d.code for d in diagnostics(text)] == ["E405"]
+
+
+def test_a_grid_whose_cell_count_overflows_a_float() -> None:
+    """Found by benchmarks/fuzz.py: `workspace 1e300 x 4294967296` was E000 (OverflowError)."""
+    d = one(BASE.replace("workspace 4 x 3", "workspace 1e300 x 4294967296"), "E306")
+    assert d.message == ("a 1e300 x 4294967296 grid has more than 10^309 cells; the limit is "
+                         "1,048,576")

@@ -4,6 +4,7 @@ diagnostics, loading a mission."""
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
@@ -11,20 +12,75 @@ from typing import TYPE_CHECKING, TextIO
 
 from swarmspec import pipeline
 from swarmspec.cli.output import EXIT_CANNOT_RUN, EXIT_ERRORS, EXIT_OK, Output, error
+from swarmspec.controller.params import Param
 from swarmspec.diagnostics import render_all, summary
-from swarmspec.source import SourceError, SourceFile, read_source, read_stream
+from swarmspec.limits import MAX_SIMULATED_VALUATIONS, MAX_SIMULATION_STEPS
+from swarmspec.mission import Mission
+from swarmspec.source import SourceError, SourceFile, read_source, read_stream, stdin
 
 if TYPE_CHECKING:
     from swarmspec.synthesis import SynthesisResult
 
-__all__ = ["EXIT_CANNOT_RUN", "EXIT_ERRORS", "EXIT_OK", "STDIN", "add_command", "display_name",
-           "error", "expand", "load", "print_why", "read_input", "realizable", "synthesized",
-           "warn_if_vacuous"]
+__all__ = ["DT", "DURATION", "EXIT_CANNOT_RUN", "EXIT_ERRORS", "EXIT_OK", "SEED", "STDIN",
+           "add_command", "display_name", "error", "expand", "in_range", "load", "print_why",
+           "read_input", "realizable", "simulation_problem", "synthesized", "warn_if_vacuous"]
 
 STDIN = "-"
 """The file argument that means standard input."""
 STDIN_NAME = "<stdin>"
 """How standard input is named in messages, unless `--stdin-filename` says otherwise."""
+
+
+def in_range(param: Param) -> Callable[[str], float]:
+    """An argparse `type`: a finite number (a whole one for an "integer" `param`) within the
+    range of `param` (the same `Param` the QP parameters use), else argparse's error naming
+    the option and the range, exit code 2."""
+    def parse(text: str) -> float:
+        try:
+            value: float = int(text) if param.kind == "integer" else float(text)
+        except ValueError:
+            what = "a whole number" if param.kind == "integer" else "a number"
+            raise argparse.ArgumentTypeError(f"must be {what}, not {text!r}") from None
+        problem = param.problem(value)
+        if problem is not None:
+            raise argparse.ArgumentTypeError(f"{problem}, not {text}")
+        return value
+
+    return parse
+
+
+DURATION = Param(None, "simulated time", unit="s", minimum=0.0, exclusive=True,
+                 maximum=86_400.0)
+DT = Param(None, "integration step", unit="s", minimum=0.0, exclusive=True, maximum=1.0)
+SEED = Param(None, "seed of the random environment", kind="integer", minimum=0,
+             maximum=2**32 - 1)
+
+
+def simulation_problem(duration: float, dt: float, mission: Mission) -> str | None:
+    """Why the mission cannot be simulated, or `duration` at `dt` is no run to judge it by,
+    or None."""
+    valuations = math.prod(len(i.domain) for i in mission.inputs)
+    if valuations > MAX_SIMULATED_VALUATIONS:
+        where = next(i.span for k, i in enumerate(mission.inputs)
+                     if math.prod(len(j.domain) for j in mission.inputs[:k + 1])
+                     > MAX_SIMULATED_VALUATIONS)
+        return (f"{where.file}:{where.line}:{where.column}: the simulator lists every input "
+                f"valuation, and this mission has "
+                f"{valuations:,} (the limit is {MAX_SIMULATED_VALUATIONS:,}): `check` and "
+                "`compile` handle it, but drive the compiled controller from your own "
+                "environment, or simulate a variant with fewer inputs")
+    settle = mission.params.settle_time
+    if duration < settle:
+        return (f"--duration {duration:g} s is shorter than one abstract step (settle_time "
+                f"{settle:g} s): such a run shows nothing of the mission; give at least "
+                f"--duration {settle:g}")
+    if dt > duration:
+        return f"--dt {dt:g} s is longer than --duration {duration:g} s"
+    steps = round(duration / dt)
+    if steps > MAX_SIMULATION_STEPS:
+        return (f"--duration {duration:g} s at --dt {dt:g} s is {steps:,} steps; the limit is "
+                f"{MAX_SIMULATION_STEPS:,} (a larger --dt or a shorter run)")
+    return None
 
 
 def display_name(path: str, stdin_name: str | None = None) -> str:
@@ -35,7 +91,8 @@ def display_name(path: str, stdin_name: str | None = None) -> str:
 def read_input(path: str, stdin_name: str | None = None) -> SourceFile:
     """The mission at `path`, or on standard input for `-`; `SourceError` if it cannot be read."""
     if path == STDIN:
-        return read_stream(sys.stdin.buffer, display_name(path, stdin_name))
+        name = display_name(path, stdin_name)
+        return read_stream(stdin(name), name)
     return read_source(path)
 
 

@@ -31,7 +31,9 @@ EXIT_INTERRUPTED = 130
 
 
 def error(message: str) -> None:
-    print(f"error: {message}", file=sys.stderr)
+    """`error: ...` on standard error, one such line per line of `message`."""
+    for line in message.splitlines() or [""]:
+        print(f"error: {line}", file=sys.stderr)
 
 
 @dataclass

@@ -10,7 +10,16 @@ from pathlib import Path
 
 from swarmspec import locations, pipeline
 from swarmspec.cli.campaign import add_perturb_option, disturbance
-from swarmspec.cli.common import add_command, load, synthesized
+from swarmspec.cli.common import (
+    DT,
+    DURATION,
+    SEED,
+    add_command,
+    in_range,
+    load,
+    simulation_problem,
+    synthesized,
+)
 from swarmspec.cli.output import Output, envelope
 from swarmspec.mission import Mission
 from swarmspec.monitor import exit_code, render_table
@@ -42,10 +51,12 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
                         help="scenario JSON: initial values and timed events")
     source.add_argument("--random", action="store_true",
                         help="a random environment that respects the assumptions (default)")
-    p.add_argument("--duration", type=float, default=60.0, metavar="S")
-    p.add_argument("--dt", type=float, default=0.01, metavar="S")
-    p.add_argument("--seed", type=int, default=0, metavar="N",
-                   help="seed of the random environment and of the --perturb noise")
+    add_duration(p)
+    p.add_argument("--dt", type=in_range(DT), default=0.01, metavar="S",
+                   help=f"integration step in seconds ({DT.range_text()}; default 0.01)")
+    p.add_argument("--seed", type=in_range(SEED), default=0, metavar="N",
+                   help="seed of the random environment and of the --perturb noise "
+                        f"({SEED.range_text()})")
     add_perturb_option(p, grid=False)
     p.add_argument("--out", metavar="DIR",
                    help="run directory (default: runs/<mission> in the user's swarmspec "
@@ -54,6 +65,13 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     p.add_argument("--gif", action="store_true", help="write an animation (run.gif)")
     p.add_argument("--format", choices=("text", "json"), default="text",
                    help="text (default) or json (one document, docs/cli-output.schema.json)")
+
+
+def add_duration(p: argparse.ArgumentParser) -> None:
+    """`--duration S`, shared with `demo`."""
+    p.add_argument("--duration", type=in_range(DURATION), default=60.0, metavar="S",
+                   help=f"simulated seconds ({DURATION.range_text()}, at least one "
+                        "settle_time; default 60)")
 
 
 class _Progress(AbstractContextManager["_Progress"]):
@@ -128,8 +146,9 @@ def run(args: argparse.Namespace, output: Output) -> int:
     env = environment(args.inputs, args.seed, checked.mission, output)
     if isinstance(env, int):
         return env
-    if args.duration <= 0 or args.dt <= 0 or args.dt > args.duration:
-        return output.cannot_run("--duration and --dt must be positive, with dt <= duration")
+    problem = simulation_problem(args.duration, args.dt, checked.mission)
+    if problem is not None:
+        return output.cannot_run(problem)
     perturbation = disturbance(args.perturb, args.seed, args.dt)
     if isinstance(perturbation, int):
         return perturbation

@@ -22,6 +22,7 @@ from dataclasses import dataclass, replace
 
 from swarmspec.diagnostics import Diagnostic
 from swarmspec.frontend import analyse
+from swarmspec.frontend.resolve.grid import COMMENT_LIKE
 from swarmspec.frontend.tokens import MAP_BLOCK, NEWLINE, Comment, Lexed, Token, lex
 from swarmspec.source import SourceFile
 
@@ -150,7 +151,10 @@ def _map_lines(token: Token, header: Comment | None, end_comment: str | None) ->
     """`map`, one line per row of glyphs (blank rows dropped: they are no rows), `end`."""
     rows = token.text.split("\n")[1:-1]
     lines = [_Line(0, "map", header.text if header else None, MAP_BLOCK)]
-    lines += [_Line(1, " ".join("".join(row.split())), kind=MAP_BLOCK)
+    # A row ending in what looks like a comment stays as written: lint explains it (E301),
+    # and spreading `# the wall` into glyphs would hide that.
+    lines += [_Line(1, row.strip() if COMMENT_LIKE.search(row) else
+                    " ".join("".join(row.split())), kind=MAP_BLOCK)
               for row in rows if row.strip()]
     lines.append(_Line(0, "end", end_comment, "END"))
     return lines

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 from swarmspec.diagnostics import Diagnostic
 from swarmspec.frontend import syntax as sx
+from swarmspec.frontend.resolve.budget import check_game_size
 from swarmspec.frontend.resolve.context import RESERVED, Context, did_you_mean
 from swarmspec.frontend.resolve.declarations import (
     declare_names,
@@ -61,13 +62,14 @@ def _mission(ctx: Context) -> Mission | None:
     all_regions = regions(ctx, grid, legend, named.regions)
     given = parameters(ctx)
     declared_inputs = inputs(ctx)
-    declared_formations = formations(ctx, given)
+    declared_formations = formations(ctx, given, grid)
+    check_game_size(ctx, grid, declared_formations, declared_inputs)
     only = only_rules(ctx, declared_formations, all_regions)
     started = start(ctx, grid, all_regions, declared_formations, only)
     assumptions, guarantees = clauses(
         ctx, Scope(all_regions, declared_formations, declared_inputs, named.defines))
-    if any(d.is_error for d in ctx.diagnostics):
-        return None
+    if ctx.broken or any(d.is_error for d in ctx.diagnostics):
+        return None  # a broken statement is a syntax error: no mission, whatever else holds
     assert grid is not None and given.params is not None and given.swarm_span is not None
     assert started is not None
     return Mission(

@@ -8,14 +8,16 @@ kind says what the name is, or what it might have been meant to be.
 from __future__ import annotations
 
 import difflib
+import functools
 import math
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from typing import TypeVar
 
 from swarmspec.diagnostics import Diagnostic, Note, Span, error
 from swarmspec.frontend import syntax as sx
 from swarmspec.frontend.parser.grammar import KEYWORDS, STATEMENT_KEYWORDS
+from swarmspec.limits import MAX_SUGGESTIONS
 from swarmspec.mission import OBSTACLE
 
 CONTEXTUAL = frozenset({"x"})
@@ -27,6 +29,19 @@ RESERVED = (KEYWORDS | frozenset(STATEMENT_KEYWORDS)) - CONTEXTUAL
 (`map` included: its block is one terminal, so it is not a keyword terminal)."""
 
 S = TypeVar("S", bound=sx.Statement)
+
+
+class Lazy(Iterable[str]):
+    """Candidate names, gathered the first time they are iterated, then kept."""
+
+    def __init__(self, source: Iterable[str]) -> None:
+        self._source: Iterable[str] | None = source
+        self._names: frozenset[str] = frozenset()
+
+    def __iter__(self) -> Iterator[str]:
+        if self._source is not None:
+            self._names, self._source = frozenset(self._source), None
+        return iter(self._names)
 
 
 def did_you_mean(name: str, candidates: Iterable[str]) -> str | None:
@@ -51,6 +66,10 @@ class Context:
     diagnostics: list[Diagnostic] = field(default_factory=list)
     names: dict[str, Declared] = field(default_factory=dict)
     reported_codes: set[str] = field(default_factory=set)
+    suggestions: dict[tuple[str, str], str | None] = field(default_factory=dict)
+    """(name, what it was looked up as) -> the "did you mean" hint, computed once each."""
+    listings: dict[str, str] = field(default_factory=dict)
+    """Kind of name -> "the regions are: ...", computed once."""
 
     @property
     def file(self) -> str:
@@ -60,10 +79,35 @@ class Context:
         self.diagnostics.append(diagnostic)
         self.reported_codes.add(diagnostic.code)
 
+    def suggest(self, name: str, what: str, candidates: Iterable[str]) -> str | None:
+        """`did_you_mean`, once per name and kind of lookup, and for at most MAX_SUGGESTIONS
+        names: each costs a pass over every candidate, and a file of thousands of unknown
+        names among thousands of declared ones must still lint in linear time."""
+        key = (name, what)
+        if key not in self.suggestions:
+            within = len(self.suggestions) < MAX_SUGGESTIONS
+            self.suggestions[key] = did_you_mean(name, candidates) if within else None
+        return self.suggestions[key]
+
     def report_once(self, diagnostic: Diagnostic) -> None:
         """Report `diagnostic` unless one of its code already was (one E213 is enough)."""
         if diagnostic.code not in self.reported_codes:
             self.report(diagnostic)
+
+    @functools.cached_property
+    def broken(self) -> tuple[sx.BrokenStmt, ...]:
+        """The statements a syntax error blanked out (only in a recovered tree)."""
+        return tuple(self.statements(sx.BrokenStmt))
+
+    @functools.cached_property
+    def muted_names(self) -> frozenset[str]:
+        """Names a broken statement may have declared: no "unknown name" error for them."""
+        return frozenset(name for b in self.broken for name in b.names)
+
+    def broke(self, *keywords: str) -> bool:
+        """Whether a statement (or block key) starting with one of `keywords` was broken, so
+        that "it is missing" would be a consequence of the syntax error, not news."""
+        return any(b.keyword in keywords for b in self.broken)
 
     def statements(self, kind: type[S]) -> list[S]:
         return [s for s in self.tree.statements if isinstance(s, kind)]
@@ -110,19 +154,26 @@ class Context:
 
     def unknown(self, name: sx.Name, kind: str, candidates: Iterable[str]) -> None:
         """Report `name`, used as a `kind`, as declared otherwise or not at all."""
+        if name.text in self.muted_names:
+            return  # a broken statement probably declares it: its syntax error says enough
         declared = self.names.get(name.text)
+        if declared is not None and declared.kind == kind:
+            return  # declared, but its declaration has an error of its own, reported there
         if declared is not None:
             self.report(error("E203", f"'{name.text}' is a {declared.kind}, not a {kind}",
                               name.span, notes=[Note("declared here", declared.span)]))
             return
         code = {"region": "E203", "formation": "E204"}.get(kind, "E205")
-        names = sorted(set(candidates))
-        hint = did_you_mean(name.text, names)
-        if hint is None and names and kind != "name":
-            shown = ", ".join(names[:8]) + (", ..." if len(names) > 8 else "")
-            hint = f"the {kind}s are: {shown}"
-        elif hint is None and kind != "name":
-            hint = f"declare the {kind} first"
+        names = Lazy(candidates)  # read only if a hint needs them: lookups may be many
+        hint = self.suggest(name.text, kind, names)
+        if hint is None and kind != "name":
+            if kind not in self.listings:
+                shown = sorted(names)
+                self.listings[kind] = (
+                    f"the {kind}s are: " + ", ".join(shown[:8]) + (", ..." if len(shown) > 8
+                                                                    else "")
+                    if shown else f"declare the {kind} first")
+            hint = self.listings[kind]
         self.report(error(code, f"unknown {kind} '{name.text}'", name.span, suggestion=hint))
 
     def number(self, n: sx.Number, what: str, *, integer: bool = False) -> float | None:
