@@ -205,7 +205,7 @@ def listed_cases() -> dict[str, str]:
         "syntax error and a semantic one": paper.replace("start home vertical",
                                                          "start home vertical\nworkspace oops")
         + "guarantee always eventually gaol\n",
-        "comment in a map row": paper.replace("  # # . G .", "  # # . G .   # the goal"),
+        "comment in a map row": paper.replace("  . # . G .", "  . # . G .   # the goal"),
         "start region holding an obstacle": paper.replace(
             "start home vertical", "start both vertical") + "region both = home | obstacle\n",
     }

@@ -88,7 +88,7 @@ def test_props_are_the_true_propositions(paper: tuple[Mission, ModuleType]) -> N
      "unknown key 'event' \\(did you mean 'events'\\?\\)"),
     # issue 12: an initial value contradicting `= true` was silently overridden
     ('{"initial": {"battery": false}}', "initial.battery is false, but the mission starts it "
-                                        "at true \\(.*paper_case.swarm:44\\)"),
+                                        "at true \\(.*paper_case.swarm:50\\)"),
     ('{"events": [{"time": NaN, "set": {"battery": false}}]}', "NaN is not a number JSON"),
     ('{"events": [{"time": -1, "set": {"battery": false}}]}',
      "events\\[0\\].time must be >= 0, not -1"),
@@ -137,7 +137,7 @@ def test_enumerated_inputs_and_initial_assumptions(tmp_path: Path) -> None:
     assert assumed is not None
     path.write_text('{"initial": {"battery": false}}', encoding="utf-8")
     with pytest.raises(ScenarioError, match="initial.battery contradicts the assumption "
-                                            "'battery' \\(p.swarm:45\\)"):
+                                            "'battery' \\(p.swarm:51\\)"):
         load_scenario(path, assumed)
     path.write_text('{"initial": {"battery": true}}', encoding="utf-8")
     assert load_scenario(path, assumed).initial_values == {"battery": True}
