@@ -76,8 +76,9 @@ class SymbolicEngine:
         self.progress = progress
         self._solved: dict[tuple[int, ...], Any] = {}
 
-    def game(self, chosen: Sequence[int] | None = None) -> bdd_game.Game:
-        clauses = bdd_game.formulas(self.space, chosen, self.compiler)
+    def game(self, chosen: Sequence[int] | None = None,
+             assumptions: Sequence[int] | None = None) -> bdd_game.Game:
+        clauses = bdd_game.formulas(self.space, chosen, self.compiler, assumptions)
         return bdd_game.Game(self.mission, self.dfts, self.space, self.rel,
                              self.valid & clauses.input_types, clauses)
 

@@ -329,8 +329,11 @@ class Formulas:
 
 
 def formulas(space: Space, guarantees: Sequence[int] | None = None,
-             compiler: Compiler | None = None) -> Formulas:
-    """Compile the clauses; `guarantees` selects a subset (indices into mission.guarantees)."""
+             compiler: Compiler | None = None,
+             assumptions: Sequence[int] | None = None) -> Formulas:
+    """Compile the clauses; `guarantees` and `assumptions` select subsets (indices into
+    mission.guarantees and mission.assumptions; the inputs' declared initial values and
+    domains always hold)."""
     mission = space.mission
     comp = compiler or Compiler(space)
     types_now, types_next = space.true, space.true
@@ -344,7 +347,8 @@ def formulas(space: Space, guarantees: Sequence[int] | None = None,
         if inp.initial is not None:
             init &= (eq_const(space, var, inp.domain.index(inp.initial)) if not inp.is_bool
                      else (space.bdd.var(var) if inp.initial else ~space.bdd.var(var)))
-    assume = mission.assumptions
+    assume = [mission.assumptions[i] for i in (range(len(mission.assumptions))
+                                                if assumptions is None else assumptions)]
     chosen = list(range(len(mission.guarantees)) if guarantees is None else guarantees)
     clauses = [mission.guarantees[i] for i in chosen]
     init &= comp.clauses(c.body for c in assume if c.kind is ClauseKind.INIT) & types_now

@@ -228,7 +228,13 @@ def _reporter(progress: Progress | None, where: str) -> Callable[[int], None]:
     return report
 
 
-def solve(game: Game, progress: Progress | None = None) -> Solution:
+Narrowed = Callable[[Any, int, Layers], None]
+"""narrowed(z, j, layers): goal j's layers (computed to their fixpoint) removed positions
+from z; what the environment's counter-strategy reads (`counter.py`)."""
+
+
+def solve(game: Game, progress: Progress | None = None,
+          narrowed: Narrowed | None = None) -> Solution:
     """Z and the layers of every Y_j at the fixpoint.
 
     Z is narrowed after each goal (Z := Z & Y_j, a chaotic iteration of the same monotone
@@ -243,7 +249,7 @@ def solve(game: Game, progress: Progress | None = None) -> Solution:
     rounds = 0
     while True:
         rounds += 1
-        narrowed = False
+        changed = False
         for j, goal in enumerate(goals):
             seed = goal & cz
             layers = per_goal[j]
@@ -256,6 +262,8 @@ def solve(game: Game, progress: Progress | None = None) -> Solution:
                 per_goal[j] = layers
             new_z = z & layers.final
             if new_z != z:
-                z, cz, narrowed = new_z, ops.cpre(new_z), True
-        if not narrowed:
+                if narrowed is not None:
+                    narrowed(z, j, layers)
+                z, cz, changed = new_z, ops.cpre(new_z), True
+        if not changed:
             return Solution(game, z, [y for y in per_goal if y is not None], rounds)

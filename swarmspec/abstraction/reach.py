@@ -1,0 +1,258 @@
+"""Why no state of a goal can be reached from the start: walls, `only` rules, pruned moves, or
+a formation that does not fit.
+
+The abstraction is taken apart one layer at a time: the DFTS synthesis solved (the QP stage's
+pruning applied), the geometric DFTS (before pruning), and the DFTS the map would give
+without the `only` rules. The first layer in which a goal state is reachable from the start
+names the cause; `reach.diagnose` then says which cells, rules or moves are involved.
+Reachability here ignores the inputs and the safety guarantees (the game handles those).
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, replace
+from itertools import product
+
+import numpy as np
+
+from swarmspec import formula as fm
+from swarmspec.abstraction import dfts as dfts_mod
+from swarmspec.abstraction.dfts import DIRECTIONS, Dfts, region_table
+from swarmspec.abstraction.explain import why_missing
+from swarmspec.mission import Cell, Clause, Mission, OnlyRule
+
+StateKey = tuple[int, int, int]
+"""(formation index, column, row)."""
+Edge = tuple[tuple[Cell, str], tuple[Cell, str]]
+
+MAX_GOAL_VALUATIONS = 4096
+"""A goal is evaluated once per valuation of the inputs it mentions, up to this many."""
+SHOWN = 6
+"""Cells listed in a message before '...'."""
+
+
+@dataclass(frozen=True)
+class Unreachable:
+    """No state where `goal` can hold is reachable from the start."""
+
+    cause: str
+    """"walls", "only", "pruned" or "formation"."""
+    goal: Clause
+    message: str
+    cells: tuple[Cell, ...] = ()
+    formations: tuple[str, ...] = ()
+    rules: tuple[OnlyRule, ...] = ()
+    pruned: tuple[Edge, ...] = ()
+    """For "pruned": the dropped moves from states the start reaches toward the goal."""
+
+
+def cells_text(cells: Iterable[Cell]) -> str:
+    cells = sorted(cells)
+    text = ", ".join(f"({c},{r})" for c, r in cells[:SHOWN])
+    return text + (f" and {len(cells) - SHOWN} more" if len(cells) > SHOWN else "")
+
+
+def goal_table(mission: Mission, body: fm.Formula) -> np.ndarray:
+    """`table[f, c, r]`: the state formula `body` holds at ((c, r), f) for some inputs."""
+    grid = mission.grid
+    shape = (len(mission.formations), grid.columns, grid.rows)
+    names = sorted({a.name for a in fm.atoms(body) if isinstance(a, fm.Compare)
+                    or a.kind == "input"})
+    domains = [mission.input(n).domain for n in names]
+    if np.prod([len(d) for d in domains]) > MAX_GOAL_VALUATIONS:
+        return np.ones(shape, dtype=bool)  # too many to list: every state may satisfy it
+    out = np.zeros(shape, dtype=bool)
+    algebra = fm.bitwise(lambda v: np.full(shape, v), np.equal)
+    for values in product(*domains):
+        env = dict(zip(names, values, strict=True))
+
+        def leaf(a: fm.Atom | fm.Compare, primed: bool, env: dict[str, object] = env
+                 ) -> np.ndarray:
+            if isinstance(a, fm.Compare):
+                return np.full(shape, (env[a.name] == a.value) == (a.op == "=="))
+            if a.kind == "input":
+                return np.full(shape, bool(env[a.name]))
+            if a.kind == "formation":
+                table = np.zeros(shape, dtype=bool)
+                table[mission.formation_names.index(a.name)] = True
+                return table
+            return np.broadcast_to(region_table(mission, a.name), shape).copy()
+
+        out |= np.asarray(fm.fold(body, leaf, algebra))
+    return out
+
+
+def reachable(d: Dfts, starts: Iterable[StateKey]) -> np.ndarray:
+    """`seen[f, c, r]`: the state is reachable from `starts` along the DFTS's edges."""
+    seen = np.zeros(d.exists.shape, dtype=bool)
+    for f, c, r in starts:
+        seen[f, c, r] = bool(d.exists[f, c, r])
+    n = len(d.formations)
+    while True:
+        new = seen.copy()
+        for f in range(n):
+            for k, (_, (dx, dy)) in enumerate(DIRECTIONS):
+                moved = seen[f] & d.moves[f, k]
+                new[f] |= np.roll(moved, (dx, dy), axis=(0, 1))  # moves never wrap around
+            for g in range(n):
+                if g != f:
+                    new[g] |= seen[f] & d.switches[f, g]
+        if (new == seen).all():
+            return seen
+        seen = new
+
+
+def start_keys(mission: Mission) -> list[StateKey]:
+    f0 = mission.formation_names.index(mission.start.formation)
+    return [(f0, c, r) for c, r in sorted(mission.start.cells)]
+
+
+def without_only(mission: Mission, rules: Sequence[OnlyRule] = ()) -> Dfts:
+    """The geometric DFTS with only `rules` of the mission's `only` rules kept."""
+    return dfts_mod.build(replace(mission, only=tuple(rules)))
+
+
+def diagnose(mission: Mission, geometric: Dfts, pruned: Dfts, pruned_edges: Sequence[Edge],
+             goal: Clause) -> Unreachable | None:
+    """Why no state of the liveness guarantee `goal` is reachable, or None if one is."""
+    starts = start_keys(mission)
+    target = goal_table(mission, goal.body)
+    reach_p = reachable(pruned, starts)
+    if (target & reach_p).any():
+        return None
+    reach_g = reachable(geometric, starts)
+    if (target & reach_g).any():
+        return _pruned(mission, goal, reach_p, pruned_edges)
+    free = without_only(mission) if mission.only else geometric
+    if not (target & geometric.exists).any():
+        if (target & free.exists).any():
+            return _only_forbids(mission, goal, target & free.exists)
+        return _does_not_fit(mission, goal, target)
+    if mission.only and (target & reachable(free, starts)).any():
+        return _only_closes(mission, goal, target, starts)
+    return _walls(mission, goal, target & geometric.exists, reach_g)
+
+
+def _pruned(mission: Mission, goal: Clause, reach: np.ndarray, edges: Sequence[Edge]
+            ) -> Unreachable:
+    names = mission.formation_names
+    frontier = tuple(e for e in edges if reach[names.index(e[0][1]), *e[0][0]]
+                     and not reach[names.index(e[1][1]), *e[1][0]])
+    return Unreachable(
+        "pruned", goal,
+        f"the map lets the swarm reach '{goal.text}', but the QP stage dropped the moves on "
+        f"the way: {len(frontier)} move(s) out of the states the start still reaches, "
+        f"e.g. {_edge_text(frontier[0]) if frontier else 'none'}",
+        tuple(sorted({e[0][0] for e in frontier})), tuple(sorted({e[1][1] for e in frontier})),
+        pruned=frontier)
+
+
+def _edge_text(edge: Edge) -> str:
+    (a, f), (b, g) = edge
+    return f"({a[0]},{a[1]}) {f} -> ({b[0]},{b[1]}) {g}"
+
+
+def _forbidding(mission: Mission, states: np.ndarray) -> tuple[OnlyRule, ...]:
+    """The `only` rules that forbid some of `states` (f, c, r)."""
+    names = mission.formation_names
+    out = []
+    for rule in mission.only:
+        cells = mission.region(rule.region).cells
+        if any((c, r) in cells and names[f] not in rule.formations
+               for f, c, r in zip(*np.nonzero(states), strict=True)):
+            out.append(rule)
+    return tuple(out)
+
+
+def _rule_text(rule: OnlyRule) -> str:
+    return f"line {rule.span.line}: 'only {', '.join(rule.formations)} in {rule.region}'"
+
+
+def _only_forbids(mission: Mission, goal: Clause, states: np.ndarray) -> Unreachable:
+    rules = _forbidding(mission, states)
+    cells = tuple(sorted({(int(c), int(r)) for _, c, r in zip(*np.nonzero(states),
+                                                              strict=True)}))
+    forms = tuple(sorted({mission.formation_names[f] for f in np.nonzero(states)[0]}))
+    return Unreachable(
+        "only", goal,
+        f"'{goal.text}' needs {', '.join(forms)} at {cells_text(cells)}, which "
+        f"{'; '.join(_rule_text(r) for r in rules)} forbids", cells, forms, rules)
+
+
+def _does_not_fit(mission: Mission, goal: Clause, target: np.ndarray) -> Unreachable:
+    names = mission.formation_names
+    free = [(int(f), int(c), int(r)) for f, c, r in zip(*np.nonzero(target), strict=True)
+            if (c, r) not in mission.grid.obstacles]
+    if not free:
+        cells = tuple(sorted({(int(c), int(r)) for _, c, r in zip(*np.nonzero(target),
+                                                                  strict=True)}))
+        return Unreachable("walls", goal, f"'{goal.text}' holds only on obstacle cells "
+                                          f"({cells_text(cells)})", cells)
+    f, c, r = free[0]
+    forms = tuple(sorted({names[k] for k, _, _ in free}))
+    cells = tuple(sorted({(c1, r1) for _, c1, r1 in free}))
+    return Unreachable(
+        "formation", goal,
+        f"{' / '.join(forms)} fits in none of the cells where '{goal.text}' holds "
+        f"({cells_text(cells)}): at ({c},{r}) {names[f]}, {why_missing(mission, (c, r), names[f])}",
+        cells, forms)
+
+
+def _only_closes(mission: Mission, goal: Clause, target: np.ndarray, starts: list[StateKey]
+                 ) -> Unreachable:
+    culprits = []
+    for rule in mission.only:
+        kept = [r for r in mission.only if r is not rule]
+        if (target & reachable(without_only(mission, kept), starts)).any():
+            culprits.append(rule)
+    rules = tuple(culprits) or mission.only
+    cells = tuple(sorted(set().union(*(mission.region(r.region).cells for r in rules))))
+    return Unreachable(
+        "only", goal,
+        f"{'; '.join(_rule_text(r) for r in rules)} closes the way to '{goal.text}': "
+        "without it the start reaches the goal", cells, (),
+        rules)
+
+
+def _component(free: set[Cell], seeds: Iterable[Cell]) -> set[Cell]:
+    """The free cells 4-connected to `seeds`."""
+    seen = {s for s in seeds if s in free}
+    work = deque(seen)
+    while work:
+        c, r = work.popleft()
+        for _, (dx, dy) in DIRECTIONS:
+            n = (c + dx, r + dy)
+            if n in free and n not in seen:
+                seen.add(n)
+                work.append(n)
+    return seen
+
+
+def _walls(mission: Mission, goal: Clause, target: np.ndarray, reach: np.ndarray
+           ) -> Unreachable:
+    grid = mission.grid
+    free = set(grid.free_cells())
+    goal_cells = {(int(c), int(r)) for _, c, r in zip(*np.nonzero(target), strict=True)}
+    reached = {(int(c), int(r)) for _, c, r in zip(*np.nonzero(reach), strict=True)}
+    pocket = _component(free, goal_cells)
+    shown = cells_text(goal_cells)
+    if pocket & reached:  # connected by free cells, but no formation gets through
+        gap = sorted({(c + dx, r + dy) for c, r in reached for _, (dx, dy) in DIRECTIONS}
+                     & free - reached)
+        where = gap[0] if gap else min(pocket)
+        why = "; ".join(f"{f}: {why_missing(mission, where, f)}"
+                        for f in mission.formation_names if why_missing(mission, where, f))
+        return Unreachable(
+            "walls", goal,
+            f"the passage toward '{goal.text}' ({shown}) is too narrow: the swarm reaches no "
+            f"state beyond {cells_text(gap)}" + (f" (at ({where[0]},{where[1]}): {why})"
+                                                 if why else ""),
+            tuple(gap))
+    walls = sorted({(c + dx, r + dy) for c, r in pocket for _, (dx, dy) in DIRECTIONS}
+                   & grid.obstacles)
+    return Unreachable(
+        "walls", goal,
+        f"'{goal.text}' holds only at {shown}, walled off from the start by obstacle cells "
+        f"{cells_text(walls)}", tuple(walls))

@@ -1,0 +1,260 @@
+"""The environment's winning strategy (the GR(1) dual game), and concrete plays against it.
+
+When the swarm loses from a start, the environment wins the dual game
+
+    mu Z. OR_j nu Y. AND_i mu X. (!G_j | epre Z) & epre Y & (J_i | epre X)
+
+(epre T: some next inputs the safety assumptions allow with which every move the swarm may
+make lands in T): it keeps its assumptions and makes some liveness guarantee G_j hold only
+finitely often, or leaves the swarm no move the safety guarantees allow. Its strategy is
+read off the system's own fixpoint (`fixpoint.solve`), whose chaotic iteration narrows Z
+goal by goal: a position removed when goal j narrowed z_s to z_s & Y_j has *rank* s, and
+
+- where G_j holds, the environment picks next inputs from which every move leaves z_s
+  (a lower rank, so this happens finitely often);
+- elsewhere it keeps the play outside Y_j; with liveness assumptions it also visits them in
+  turn, remembering which one it is after: the complements of the iterates of
+  nu X. seed | cpre Y_j | (!J_i & cpre X), at the final Y_j, are its attractor layers toward
+  assumption i (Koenighofer, Hofferek, Bloem: the counter-strategy of the dual formula).
+
+The inputs stay symbolic: a choice is a BDD over the input bits, and the strategy takes the
+current valuation when it is allowed, else the first one in the domains' order.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from swarmspec.synthesis.bdd_game import F, Game, Space, X, Y, cudd, input_var
+from swarmspec.synthesis.extract import StateKey, successors
+from swarmspec.synthesis.fixpoint import Layers, Operators, Progress, solve
+from swarmspec.synthesis.result import InternalError
+
+Valuation = tuple[int, ...]
+"""Input values as indices into their domains, in declaration order."""
+
+PLAY_LIMIT = 100_000
+"""Steps after which `unroll` gives up (a lasso is always found well before on real maps)."""
+
+
+@dataclass(frozen=True)
+class Position:
+    """A position of the game: the abstract state and the inputs it was entered with."""
+
+    state: StateKey
+    inputs: Valuation
+
+
+@dataclass
+class _Rank:
+    """One narrowing of Z: z before it, the goal that narrowed it and its final Y layer."""
+
+    z: Any
+    goal: int
+    y: Any
+    seed: Any
+    xs: list[list[Any]] | None = None
+    """Per liveness assumption, the iterates of nu X at the final Y (computed on demand)."""
+
+
+def pick(space: Space, u: Any, prefer: Valuation | None = None) -> Valuation:
+    """A valuation in `u` (a BDD over the current input bits, not false): `prefer` if it is
+    in `u`, else the first one in the order of the domains' product."""
+    bdd = space.bdd
+    if prefer is not None and (not prefer or bdd.let(valuation_bits(space, prefer), u)
+                               == bdd.true):
+        return prefer
+    values = []
+    for k, inp in enumerate(space.mission.inputs):
+        for v in range(len(inp.domain)):
+            part = bdd.let(space.assignment({space.inputs[k]: v}), u)
+            if part != bdd.false:
+                values.append(v)
+                u = part
+                break
+    return tuple(values)
+
+
+def valuation_bits(space: Space, valuation: Valuation, primed: bool = False
+                   ) -> dict[str, bool]:
+    p = "'" if primed else ""
+    return space.assignment({input_var(k) + p: v for k, v in enumerate(valuation)})
+
+
+class CounterStrategy:
+    """The environment's winning strategy on a solved game (see the module docstring)."""
+
+    def __init__(self, game: Game, progress: Progress | None = None) -> None:
+        self.game, self.space, self.bdd = game, game.space, game.bdd
+        self.ops = Operators(game)
+        self._dd = cudd()
+        self._ranks: list[_Rank] = []
+        self.solution = solve(game, progress, self._narrowed)
+        self.z = self.solution.z
+        self._to_current = {b + "'": b for b in self.space.all_bits(self.space.inputs)}
+
+    def _narrowed(self, z: Any, goal: int, layers: Layers) -> None:
+        self._ranks.append(_Rank(z, goal, layers.final, layers.seed))
+
+    def bits(self, pos: Position) -> dict[str, bool]:
+        f, c, r = pos.state
+        return {**self.space.state_bits(f, c, r), **valuation_bits(self.space, pos.inputs)}
+
+    def _holds(self, u: Any, bits: dict[str, bool]) -> bool:
+        return bool(self.bdd.let(bits, u) == self.bdd.true)
+
+    def rank(self, pos: Position) -> int | None:
+        """The narrowing step that removed `pos` from Z (None: the swarm wins from it)."""
+        bits = self.bits(pos)
+        for s, rank in enumerate(self._ranks):
+            if self._holds(rank.z, bits) and not self._holds(rank.y, bits):
+                return s
+        return None
+
+    def denied(self, pos: Position) -> int:
+        """The liveness guarantee (index into the game's goals) denied from `pos`."""
+        s = self.rank(pos)
+        if s is None:
+            raise InternalError(f"position {pos} is winning for the swarm")
+        return self._ranks[s].goal
+
+    def losing_inputs(self, state: StateKey) -> Any:
+        """The initial inputs with which the swarm loses at a start state."""
+        init = self.bdd.let(self.space.state_bits(*state), self.game.clauses.init_inputs)
+        return init & ~self.solution.winning(state)
+
+    def _iterates(self, rank: _Rank) -> list[list[Any]]:
+        if rank.xs is None:
+            ops = self.ops
+            unless = rank.seed | ops.cpre(rank.y)
+            rank.xs = []
+            for goal in self.game.clauses.env_goals:
+                x, its = ops.valid, [ops.valid]
+                while (nx := unless | (~goal & ops.cpre(x))) != x:
+                    x = nx
+                    its.append(x)
+                rank.xs.append(its)
+        return rank.xs
+
+    def target(self, pos: Position, memory: int) -> tuple[Any, int]:
+        """The positions the environment forces the next one into, and its new memory."""
+        s = self.rank(pos)
+        if s is None:
+            raise InternalError(f"position {pos} is winning for the swarm")
+        rank, bits = self._ranks[s], self.bits(pos)
+        clauses = self.game.clauses
+        if self._holds(clauses.sys_goals[rank.goal], bits):
+            return ~rank.z, memory
+        if not clauses.env_goals:
+            return ~rank.y, memory
+        i = memory % len(clauses.env_goals)
+        if self._holds(clauses.env_goals[i], bits):
+            return ~rank.y, (i + 1) % len(clauses.env_goals)
+        its = self._iterates(rank)[i]
+        r = next((r for r, x in enumerate(its) if not self._holds(x, bits)), None)
+        if not r:
+            raise InternalError(f"position {pos} is outside the environment's attractor")
+        return ~its[r - 1], i
+
+    def choices(self, pos: Position, target: Any) -> Any:
+        """The next inputs (as current input bits) the safety assumptions allow at `pos` with
+        which every move the swarm may make lands in `target`."""
+        bits = self.bits(pos)
+        moves = self.bdd.let(bits, self.ops.sys)
+        escape = self._dd.and_exists(moves, self.ops.prime(~target), self.ops.next_state)
+        ok = self.bdd.let(bits, self.ops.env) & ~escape
+        return self.bdd.let(self._to_current, ok) if self._to_current else ok
+
+    def respond(self, pos: Position, memory: int) -> tuple[Valuation, int]:
+        """The environment's next inputs at `pos`, and its new memory."""
+        target, memory = self.target(pos, memory)
+        ok = self.choices(pos, target)
+        if ok == self.bdd.false:
+            raise InternalError(f"the environment has no winning inputs at {pos}")
+        return pick(self.space, ok, pos.inputs), memory
+
+    def moves(self, pos: Position, inputs: Valuation) -> list[StateKey]:
+        """The swarm's moves from `pos` that the DFTS and the safety guarantees allow once
+        the environment has picked `inputs`, in the strategy's tie order."""
+        bits = {**self.bits(pos), **valuation_bits(self.space, inputs, primed=True)}
+        rel = self.bdd.let(bits, self.ops.sys)
+        return [s for s in successors(self.game.dfts, pos.state)
+                if self._holds(rel, self.space.state_bits(*s, True))]
+
+
+Policy = Callable[[Position, Valuation, list[StateKey]], StateKey]
+"""The swarm's choice among its legal moves, once the environment has picked its inputs."""
+
+
+@dataclass(frozen=True)
+class Play:
+    """A play of the counter-strategy against a swarm policy: `positions[loop:]` repeats
+    forever (back to `positions[loop]`), or, when `loop` is None, the environment then
+    picks `blocked` and the swarm has no legal move."""
+
+    positions: tuple[Position, ...]
+    loop: int | None
+    blocked: Valuation | None = None
+    denied: int | None = None
+    """The liveness guarantee (index into the game's goals) the loop never meets."""
+
+
+def unroll(counter: CounterStrategy, start: Position, policy: Policy) -> Play:
+    """The play from `start` (a losing position) until it closes a loop or blocks the swarm."""
+    positions: list[Position] = []
+    seen: dict[tuple[Position, int], int] = {}
+    pos, memory = start, 0
+    while (pos, memory) not in seen:
+        if len(positions) >= PLAY_LIMIT:
+            raise InternalError(f"the counter-play did not close a loop in {PLAY_LIMIT} steps")
+        seen[pos, memory] = len(positions)
+        positions.append(pos)
+        inputs, memory = counter.respond(pos, memory)
+        moves = counter.moves(pos, inputs)
+        if not moves:
+            return Play(tuple(positions), None, inputs)
+        pos = Position(policy(pos, inputs, moves), inputs)
+    loop = seen[pos, memory]
+    return Play(tuple(positions), loop, None, counter.denied(positions[loop]))
+
+
+class Toward:
+    """The swarm's moves in `explain`'s play: toward the states where the denied goal can
+    hold, fewest DFTS steps first (ties in the strategy's order; staying when none
+    gets closer)."""
+
+    def __init__(self, counter: CounterStrategy) -> None:
+        self.counter = counter
+        self._layers: dict[int, list[Any]] = {}
+
+    def _distances(self, goal: int) -> list[Any]:
+        if goal not in self._layers:
+            c = self.counter
+            sp, game = c.space, c.game
+            inputs = sp.all_bits(sp.inputs)
+            state = sp.all_bits([F, X, Y])
+            prime = {b: b + "'" for b in state}
+            layer = c.bdd.exist(inputs, game.clauses.sys_goals[goal] & game.valid)
+            layers = [layer]
+            while True:
+                nxt = layer | c._dd.and_exists(game.dfts_rel, c.bdd.let(prime, layer),
+                                               [b + "'" for b in state])
+                if nxt == layer:
+                    break
+                layer = nxt
+                layers.append(layer)
+            self._layers[goal] = layers
+        return self._layers[goal]
+
+    def distance(self, goal: int, state: StateKey) -> int:
+        bits = self.counter.space.state_bits(*state)
+        layers = self._distances(goal)
+        t = self.counter.bdd.true
+        return next((k for k, u in enumerate(layers) if self.counter.bdd.let(bits, u) == t),
+                    len(layers))
+
+    def __call__(self, pos: Position, inputs: Valuation, moves: list[StateKey]) -> StateKey:
+        goal = self.counter.denied(pos)
+        return min(moves, key=lambda s: self.distance(goal, s))
