@@ -29,6 +29,9 @@ from swarmspec.mission import Mission
 from swarmspec.source import SourceFile, read_source
 
 if TYPE_CHECKING:  # the later stages are imported where they run: `check` needs none of them
+    from swarmspec.abstraction.feasibility import Abstraction
+    from swarmspec.abstraction.pruning import PrunedKind
+    from swarmspec.synthesis.reasons import Diagnosis
     from swarmspec.campaign.spec import Target
     from swarmspec.codegen import emit
     from swarmspec.monitor import MonitorReport
@@ -89,6 +92,14 @@ def synthesize(checked: Checked, backend: str = "omega", cross_check: bool = Tru
     paper's loop: drop the moves the strategy uses that fail from their worst-case starts and
     synthesize again (`feasibility.refine`); `progress(stage, detail)` is called as the
     stages advance."""
+    return synthesize_abstraction(checked, backend, cross_check, progress)[1]
+
+
+def synthesize_abstraction(checked: Checked, backend: str = "omega", cross_check: bool = True,
+                           progress: Progress | None = None
+                           ) -> tuple[Abstraction, SynthesisResult]:
+    """`synthesize`, with the abstraction it ended on (the geometric DFTS, the pruned one and
+    what was pruned, and why)."""
     from swarmspec import synthesis
     from swarmspec.abstraction import feasibility
 
@@ -111,7 +122,50 @@ def synthesize(checked: Checked, backend: str = "omega", cross_check: bool = Tru
             mission, backend, False, a).realizable)
         if cause is not None:
             details["pruning"] = cause
-    return replace(result, timings={**final.timings, **result.timings}, details=details)
+    return final, replace(result, timings={**final.timings, **result.timings},
+                          details=details)
+
+
+@dataclass(frozen=True)
+class Explained:
+    """A mission's verdict and, when it is unrealizable, why (`swarmspec explain`)."""
+
+    result: SynthesisResult
+    abstraction: Abstraction
+    diagnosis: Diagnosis | None
+    """None when the mission is realizable (or the back end gives no explanation)."""
+    pruned: tuple[PrunedKind, ...] = ()
+    """For a pruned-move cause: each kind of dropped move on the way, with the QP stage's
+    reason."""
+
+
+def explain(checked: Checked, backend: str = "omega", progress: Progress | None = None
+            ) -> Explained:
+    """Synthesize; when unrealizable, the reason class, the cores and a counter-play
+    (`synthesis.reasons`)."""
+    final, result = synthesize_abstraction(checked, backend, progress=progress)
+    return diagnose(checked, final, result, progress)
+
+
+def diagnose(checked: Checked, final: Abstraction, result: SynthesisResult,
+             progress: Progress | None = None) -> Explained:
+    """The diagnosis of an unrealizable `result` on the abstraction it ended on."""
+    from swarmspec.abstraction import pruning
+    from swarmspec.synthesis import reasons
+
+    mission = checked.mission
+    assert mission is not None
+    why = result.explanation
+    if result.realizable or why is None or result.backend == "tulip":
+        return Explained(result, final, None)
+    if progress is not None:
+        progress("explain", "counter-strategy")
+    found = reasons.diagnose(mission, final.geometric, final.dfts, final.pruned.edges, why,
+                             progress)
+    kinds: tuple[PrunedKind, ...] = ()
+    if found.unreachable is not None and found.unreachable.pruned:
+        kinds = pruning.kinds(mission, final, found.unreachable.pruned)
+    return Explained(result, final, found, kinds)
 
 
 def _pruning_cause(mission: Mission, final: Any, result: SynthesisResult,

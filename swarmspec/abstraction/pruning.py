@@ -13,6 +13,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 
 from swarmspec.abstraction.dfts import Dfts
+from swarmspec.abstraction.explain import why_missing, why_missing_edge
 from swarmspec.abstraction.feasibility import Abstraction, Edge, Failure
 from swarmspec.abstraction.timing import needed
 from swarmspec.mission import Mission
@@ -65,21 +66,62 @@ def explain(mission: Mission, abstraction: Abstraction, regions: Iterable[str]) 
     reason = reasons.most_common(1)[0][0]
     edge, failure = max(((e, f) for e, f in zip(pruned.edges, pruned.failures, strict=True)
                          if f.reason == reason), key=lambda item: item[1].outcome.distance)
-    a, b = edge
     count = f"{reasons[reason]} of the {len(pruned.edges)} dropped moves"
-    if reason == "slow":
-        message, fix = _slow(mission, edge, failure, count)
-    elif reason == "stuck":
-        message = (f"{count} leave the swarm stuck, e.g. {_kind(edge)} at {a[0]} from "
-                   f"{failure.start}: the robots block each other or a wall of the move's box")
-        fix = ("give the robots room to pass each other: offsets that need no crossing, "
-               "larger cells, or a smaller separation")
-    else:
-        message = (f"{count} start with robots outside their box, e.g. {_kind(edge)} from "
-                   f"{a[0]} to {b[0]}: arriving from {failure.start}, under the box of the "
-                   f"move before, they never enter the box of this one")
-        fix = "give the formation more room in its cells: smaller offsets or larger cells"
+    message, fix = describe(mission, edge, failure, count)
     return Cause(lost, reason, message, fix)
+
+
+def describe(mission: Mission, edge: Edge, failure: Failure, count: str = "this move"
+             ) -> tuple[str, str]:
+    """(why the QP stage dropped `edge`, the fix), `count` naming the moves meant."""
+    a, b = edge
+    if failure.reason == "slow":
+        return _slow(mission, edge, failure, count)
+    if failure.reason == "stuck":
+        return (f"{count}: the swarm gets stuck, e.g. {_kind(edge)} at {a[0]} from "
+                f"{failure.start}: the robots block each other or a wall of the move's box",
+                "give the robots room to pass each other: offsets that need no crossing, "
+                "larger cells, or a smaller separation")
+    return (f"{count}: robots start outside their box, e.g. {_kind(edge)} from {a[0]} to "
+            f"{b[0]}: arriving from {failure.start}, under the box of the move before, they "
+            "never enter the box of this one",
+            "give the formation more room in its cells: smaller offsets or larger cells")
+
+
+@dataclass(frozen=True)
+class PrunedKind:
+    """The dropped moves of one kind (a move in a formation, or a switch), with the QP
+    stage's reason for one of them."""
+
+    kind: str
+    edges: tuple[Edge, ...]
+    reason: str
+    """"slow", "stuck" or "handover"."""
+    message: str
+    fix: str
+
+    def to_json(self) -> dict[str, object]:
+        return {"kind": self.kind, "reason": self.reason, "message": self.message,
+                "fix": self.fix, "moves": [[list(a[0]), a[1], list(b[0]), b[1]]
+                                           for a, b in self.edges]}
+
+
+def kinds(mission: Mission, abstraction: Abstraction, edges: Iterable[Edge]
+          ) -> tuple[PrunedKind, ...]:
+    """`edges` (dropped moves) grouped by kind, each kind with the reason of its farthest
+    failure."""
+    failures = dict(zip(abstraction.pruned.edges, abstraction.pruned.failures, strict=True))
+    groups: dict[str, list[Edge]] = {}
+    for e in edges:
+        groups.setdefault(_kind(e), []).append(e)
+    out = []
+    for kind, group in groups.items():
+        edge = max(group, key=lambda e: failures[e].outcome.distance)
+        n = len(group)
+        message, fix = describe(mission, edge, failures[edge],
+                                f"{n} dropped move{'s' if n > 1 else ''}")
+        out.append(PrunedKind(kind, tuple(group), failures[edge].reason, message, fix))
+    return tuple(out)
 
 
 def _slow(mission: Mission, edge: Edge, failure: Failure, count: str) -> tuple[str, str]:
@@ -92,7 +134,8 @@ def _slow(mission: Mission, edge: Edge, failure: Failure, count: str) -> tuple[s
     what = (f"a {failure.outcome.distance:.2f} m move at {p.max_speed:g} m/s"
             if a[1] == b[1] else _kind(edge))
     timing = "does not arrive in time" if took is None else f"takes {took:.2f} s"
-    message = (f"{count} are too slow: {what} ({a[0]} -> {b[0]}, from {failure.start}) "
+    where = f"at {a[0]}" if a[0] == b[0] else f"{a[0]} -> {b[0]}"
+    message = (f"{count}: too slow, {what} ({where}, from {failure.start}) "
                f"{timing}")
     if settle is not None:
         message += f"; it needs settle_time >= {settle:.2f} s, the mission sets " \
@@ -105,3 +148,43 @@ def _slow(mission: Mission, edge: Edge, failure: Failure, count: str) -> tuple[s
     fix = " or ".join(fixes) or ("neither a longer settle_time nor a higher max_speed lets "
                                  "it arrive: give the swarm more room")
     return message, fix
+
+
+@dataclass(frozen=True)
+class Presence:
+    """Whether a state or a move is in the abstraction synthesis solves, and if not, why."""
+
+    status: str
+    """"present", "geometry" (the robots do not fit), "only" (an `only` rule forbids it) or
+    "pruned" (the QP stage dropped the move)."""
+    message: str
+    fix: str | None = None
+
+    def to_json(self) -> dict[str, object]:
+        return {"status": self.status, "message": self.message, "fix": self.fix}
+
+
+def _absent(reason: str) -> Presence:
+    only = reason.startswith("line ") or ": line " in reason
+    return Presence("only" if only else "geometry", reason)
+
+
+def presence(mission: Mission, abstraction: Abstraction, src: State, dst: State | None = None
+             ) -> Presence:
+    """Why the state `src` (or, with `dst`, the move src -> dst) is absent, or that it is
+    present (`explain.why_missing`, `explain.why_missing_edge` and the QP stage's record)."""
+    if dst is None:
+        reason = why_missing(mission, *src)
+        if reason is None:
+            return Presence("present", f"the state ({src[0][0]},{src[0][1]}) {src[1]} is in "
+                                       "the transition system")
+        return _absent(reason)
+    reason = why_missing_edge(mission, src, dst)
+    if reason is not None:
+        return _absent(reason)
+    failures = dict(zip(abstraction.pruned.edges, abstraction.pruned.failures, strict=True))
+    if (src, dst) in failures:
+        message, fix = describe(mission, (src, dst), failures[src, dst],
+                                "the QP stage dropped this move")
+        return Presence("pruned", message, fix)
+    return Presence("present", "the move is in the transition system synthesis solves")

@@ -24,7 +24,8 @@ __all__ = ["EXIT_CANNOT_RUN", "EXIT_ERRORS", "EXIT_OK", "build_parser", "main"]
 
 COMMANDS = {"lint": "lint", "fmt": "fmt", "demo": "demo", "compile": "compile",
             "simulate": "simulate", "campaign": "campaign", "monitor": "monitor",
-            "demo-waypoint": "waypoint", "check": "check", "graph": "graph", "lsp": "lsp"}
+            "demo-waypoint": "waypoint", "check": "check", "explain": "explain", "play": "play",
+            "graph": "graph", "lsp": "lsp"}
 """Command name -> its module in swarmspec.cli, whose `add_parser(sub)` registers it; the
 order is the help's order."""
 

@@ -175,6 +175,13 @@ class CounterStrategy:
             raise InternalError(f"the environment has no winning inputs at {pos}")
         return pick(self.space, ok, pos.inputs), memory
 
+    def stuck(self, pos: Position) -> bool:
+        """Whatever admissible inputs come next, the swarm has no legal move from `pos`."""
+        bits = self.bits(pos)
+        env = self.bdd.let(bits, self.ops.env)
+        some_move = self.bdd.exist(self.ops.next_state, self.bdd.let(bits, self.ops.sys))
+        return bool(env != self.bdd.false and env & some_move == self.bdd.false)
+
     def moves(self, pos: Position, inputs: Valuation) -> list[StateKey]:
         """The swarm's moves from `pos` that the DFTS and the safety guarantees allow once
         the environment has picked `inputs`, in the strategy's tie order."""
@@ -222,39 +229,42 @@ def unroll(counter: CounterStrategy, start: Position, policy: Policy) -> Play:
 
 class Toward:
     """The swarm's moves in `explain`'s play: toward the states where the denied goal can
-    hold, fewest DFTS steps first (ties in the strategy's order; staying when none
-    gets closer)."""
+    hold, fewest DFTS steps first; where none can be reached, toward its cells in any
+    formation; ties in the strategy's order (so it stays when nothing gets closer)."""
 
     def __init__(self, counter: CounterStrategy) -> None:
         self.counter = counter
-        self._layers: dict[int, list[Any]] = {}
+        self._layers: dict[tuple[int, bool], list[Any]] = {}
 
-    def _distances(self, goal: int) -> list[Any]:
-        if goal not in self._layers:
+    def _distances(self, goal: int, cells: bool) -> list[Any]:
+        """Backward BFS layers over the DFTS (inputs and safety ignored) from the goal's
+        states, or, with `cells`, from every existing state in a cell of the goal."""
+        key = (goal, cells)
+        if key not in self._layers:
             c = self.counter
-            sp, game = c.space, c.game
-            inputs = sp.all_bits(sp.inputs)
+            sp, game, bdd = c.space, c.game, c.bdd
             state = sp.all_bits([F, X, Y])
+            hidden = sp.all_bits(sp.inputs) + (sp.all_bits([F]) if cells else [])
+            layer = bdd.exist(hidden, game.clauses.sys_goals[goal]) & \
+                bdd.exist(sp.all_bits(sp.inputs), game.valid)
             prime = {b: b + "'" for b in state}
-            layer = c.bdd.exist(inputs, game.clauses.sys_goals[goal] & game.valid)
             layers = [layer]
-            while True:
-                nxt = layer | c._dd.and_exists(game.dfts_rel, c.bdd.let(prime, layer),
-                                               [b + "'" for b in state])
-                if nxt == layer:
-                    break
+            while (nxt := layer | c._dd.and_exists(game.dfts_rel, bdd.let(prime, layer),
+                                                   [b + "'" for b in state])) != layer:
                 layer = nxt
                 layers.append(layer)
-            self._layers[goal] = layers
-        return self._layers[goal]
+            self._layers[key] = layers
+        return self._layers[key]
 
-    def distance(self, goal: int, state: StateKey) -> int:
+    def distance(self, goal: int, state: StateKey, cells: bool = False) -> int:
         bits = self.counter.space.state_bits(*state)
-        layers = self._distances(goal)
+        layers = self._distances(goal, cells)
         t = self.counter.bdd.true
         return next((k for k, u in enumerate(layers) if self.counter.bdd.let(bits, u) == t),
-                    len(layers))
+                    len(layers) + 1)
 
     def __call__(self, pos: Position, inputs: Valuation, moves: list[StateKey]) -> StateKey:
         goal = self.counter.denied(pos)
-        return min(moves, key=lambda s: self.distance(goal, s))
+        return min(moves, key=lambda s: (self.counter.stuck(Position(s, inputs)),
+                                         self.distance(goal, s),
+                                         self.distance(goal, s, cells=True)))

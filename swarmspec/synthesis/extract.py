@@ -91,7 +91,7 @@ class Cofactors:
         return value
 
     def next_inputs(self, u: Any) -> Any:
-        return self.bdd.let(self.to_next, u)
+        return self.bdd.let(self.to_next, u) if self.to_next else u
 
     def winning(self, state: StateKey) -> Any:
         return self._cached(("w", state), lambda: self.solved.winning(state))
@@ -130,8 +130,8 @@ class Cofactors:
 
     def entered(self, region: Any, entered: Any) -> Any:
         """The next inputs of `region` from inputs in `entered`, as current inputs."""
-        return self.bdd.let(self.to_current,
-                            self.bdd.exist(self.current_bits, region & entered))
+        inputs = self.bdd.exist(self.current_bits, region & entered)
+        return self.bdd.let(self.to_current, inputs) if self.to_current else inputs
 
 
 Target = NodeKey | int

@@ -201,7 +201,7 @@ def _classify(mission: Mission, geometric: Dfts, dfts: Dfts, pruned: Sequence[re
               ) -> tuple[Reason, reach.Unreachable | None]:
     space, game = counter.space, counter.game
     where = _state_text(mission, start.state)
-    if stuck(counter, start):
+    if counter.stuck(start):
         return Reason("initial", f"at the start {where} the swarm has no move the safety "
                                  "guarantees allow"), None
     for clause in core:
@@ -222,15 +222,6 @@ def _classify(mission: Mission, geometric: Dfts, dfts: Dfts, pruned: Sequence[re
                       "assumptions: by keeping them the environment wins"), None
     return Reason("counter-play", f"from {where} the environment can keep its assumptions "
                                   "and still stop the swarm (see the counter-play)"), None
-
-
-def stuck(counter: CounterStrategy, pos: Position) -> bool:
-    """Whatever admissible inputs come next, the swarm has no legal move from `pos`."""
-    bits = counter.bits(pos)
-    bdd, ops = counter.bdd, counter.ops
-    env = bdd.let(bits, ops.env)
-    some_move = bdd.exist(ops.next_state, bdd.let(bits, ops.sys))
-    return bool(env != bdd.false and env & some_move == bdd.false)
 
 
 def _state_text(mission: Mission, state: reach.StateKey) -> str:
