@@ -216,16 +216,16 @@ def _only_closes(mission: Mission, goal: Clause, target: np.ndarray, starts: lis
         rules)
 
 
-def _component(free: set[Cell], seeds: Iterable[Cell]) -> set[Cell]:
-    """The free cells 4-connected to `seeds`."""
-    seen = {s for s in seeds if s in free}
+def _component(free: set[Cell], seeds: Iterable[Cell]) -> dict[Cell, int]:
+    """The free cells 4-connected to `seeds`, with their distance (in cells) from them."""
+    seen = {s: 0 for s in seeds if s in free}
     work = deque(seen)
     while work:
         c, r = work.popleft()
         for _, (dx, dy) in DIRECTIONS:
             n = (c + dx, r + dy)
             if n in free and n not in seen:
-                seen.add(n)
+                seen[n] = seen[c, r] + 1
                 work.append(n)
     return seen
 
@@ -238,9 +238,11 @@ def _walls(mission: Mission, goal: Clause, target: np.ndarray, reach: np.ndarray
     reached = {(int(c), int(r)) for _, c, r in zip(*np.nonzero(reach), strict=True)}
     pocket = _component(free, goal_cells)
     shown = cells_text(goal_cells)
-    if pocket & reached:  # connected by free cells, but no formation gets through
-        gap = sorted({(c + dx, r + dy) for c, r in reached for _, (dx, dy) in DIRECTIONS}
-                     & free - reached)
+    if pocket.keys() & reached:  # connected by free cells, but no formation gets through
+        border = {(c + dx, r + dy) for c, r in reached for _, (dx, dy) in DIRECTIONS}
+        border = (border & free) - reached
+        nearest = min((pocket[g] for g in border), default=0)
+        gap = sorted(g for g in border if pocket[g] == nearest)
         where = gap[0] if gap else min(pocket)
         why = "; ".join(f"{f}: {why_missing(mission, where, f)}"
                         for f in mission.formation_names if why_missing(mission, where, f))

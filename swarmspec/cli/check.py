@@ -12,7 +12,7 @@ import resource
 import sys
 import threading
 import time
-from typing import Any, TextIO
+from typing import TYPE_CHECKING, Any, TextIO
 
 from swarmspec import pipeline
 from swarmspec.cli.common import (
@@ -27,6 +27,9 @@ from swarmspec.cli.common import (
 from swarmspec.cli.lint import add_stdin_filename
 from swarmspec.cli.output import Output, envelope
 from swarmspec.synthesis import BACKENDS, GameTooLarge, InternalError, SynthesisResult
+
+if TYPE_CHECKING:
+    from swarmspec.synthesis.reasons import Reason
 
 EXAMPLES = """\
 examples:
@@ -106,7 +109,12 @@ def run(args: argparse.Namespace, out: Output) -> int:
             return checked
         path = checked.source.name
         try:
-            result = pipeline.synthesize(checked, backend=args.backend, progress=progress)
+            final, result = pipeline.synthesize_abstraction(checked, backend=args.backend,
+                                                            progress=progress)
+            reason = None
+            if not result.realizable:
+                found = pipeline.diagnose(checked, final, result, progress).diagnosis
+                reason = None if found is None else found.reason
         except (ImportError, GameTooLarge) as exc:
             return out.cannot_run(f"the {args.backend} back end cannot run: {exc}")
         except InternalError as exc:
@@ -116,14 +124,18 @@ def run(args: argparse.Namespace, out: Output) -> int:
     total = time.perf_counter() - t0
     if out.json:
         out.result = report(path, result, total)
+        out.result["reason"] = None if reason is None else reason_json(reason)
     else:
-        print_report(path, result, total)
+        print_report(path, result, total, reason)
     return EXIT_OK if result.realizable else EXIT_ERRORS
 
 
-def print_report(path: str, result: SynthesisResult, total: float | None = None) -> None:
+def print_report(path: str, result: SynthesisResult, total: float | None = None,
+                 reason: Reason | None = None) -> None:
     verdict = "realizable" if result.realizable else "unrealizable"
     print(f"{path}: {verdict} ({result.backend} back end)")
+    if reason is not None:
+        print(f"  reason: {reason.line} (swarmspec explain {path}: the counter-play)")
     print(f"  transition system: {result.states} states, {result.edges} edges")
     dropped = result.details.get("pruned_moves", 0)
     if dropped:
@@ -158,6 +170,13 @@ def print_pruning(result: SynthesisResult) -> None:
     print(f"  {head}")
     print(f"    {cause['message']}")
     print(f"    fix: {cause['fix']}")
+
+
+def reason_json(reason: Reason) -> dict[str, Any]:
+    """The reason class of an unrealizable mission, as `check` and `explain` report it."""
+    return {"class": reason.kind, "title": reason.title, "message": reason.message,
+            "cells": [list(c) for c in reason.cells], "formations": list(reason.formations),
+            "lines": [s.to_json() for s in reason.spans]}
 
 
 def peak_memory_mb() -> float:

@@ -14,6 +14,7 @@ import sys
 from typing import TYPE_CHECKING, Any
 
 from swarmspec import pipeline
+from swarmspec.cli.check import reason_json
 from swarmspec.cli.common import EXIT_ERRORS, EXIT_OK, add_command, load
 from swarmspec.cli.lint import add_stdin_filename
 from swarmspec.cli.output import Output, envelope
@@ -92,7 +93,7 @@ def run(args: argparse.Namespace, out: Output) -> int:
     else:
         print_report(path, mission, explained)
     if args.plot and explained.diagnosis is not None and explained.diagnosis.play is not None:
-        from swarmspec.viz.plots import plot_counter_play
+        from swarmspec.viz.counter_play import plot_counter_play
 
         try:
             plot_counter_play(mission, explained.diagnosis.play, args.plot)
@@ -106,10 +107,10 @@ def run(args: argparse.Namespace, out: Output) -> int:
 def answer(mission: Mission, checked: pipeline.Checked, query: tuple[State, State | None],
            out: Output) -> int:
     """--state / --move: present, or why not."""
-    from swarmspec.abstraction import feasibility, pruning
+    from swarmspec.abstraction import pruning
 
     src, dst = query
-    abstraction = feasibility.abstract(mission, checked.dfts)
+    abstraction, _ = pipeline.synthesize_abstraction(checked)  # with the moves refine drops
     found = pruning.presence(mission, abstraction, src, dst)
     what = state_text(src) + ("" if dst is None else f" -> {state_text(dst)}")
     if out.json:
@@ -224,13 +225,6 @@ def print_core(d: Diagnosis, stream: Any) -> None:
         print(f"    {c.span.file}:{c.span.line}:{c.span.column}: assume {c.text}", file=stream)
 
 
-def reason_json(d: Diagnosis) -> dict[str, Any]:
-    r = d.reason
-    return {"class": r.kind, "title": r.title, "message": r.message,
-            "cells": [list(c) for c in r.cells], "formations": list(r.formations),
-            "lines": [s.to_json() for s in r.spans]}
-
-
 def report(path: str, mission: Mission, explained: pipeline.Explained) -> dict[str, Any]:
     """The JSON report of `explain --format json`."""
     d = explained.diagnosis
@@ -238,7 +232,7 @@ def report(path: str, mission: Mission, explained: pipeline.Explained) -> dict[s
                            "reason": None, "core": None, "counter_play": None, "pruned": []}
     if d is None:
         return doc
-    doc["reason"] = reason_json(d)
+    doc["reason"] = reason_json(d.reason)
     doc["core"] = {"guarantees": [clause_json(c) for c in d.guarantees],
                    "assumptions": [clause_json(c) for c in d.assumptions],
                    "assumptions_role": d.assumptions_role}

@@ -80,6 +80,8 @@ class Diagnosis:
     play: Play | None
     game: Game | None = None
     unreachable: reach.Unreachable | None = None
+    counter: CounterStrategy | None = None
+    """The environment's strategy (on the core's game), for `swarmspec play`."""
 
 
 def cooperative(game: Game) -> Any:
@@ -193,7 +195,7 @@ def diagnose(mission: Mission, geometric: Dfts, dfts: Dfts, pruned: Sequence[rea
     if reason.kind == "conflicting-assumptions":
         reason = Reason(reason.kind, reason.message, spans=tuple(a.span for a in assumptions))
     return Diagnosis(reason, core, assumptions, role if assumptions else "", play, game,
-                     unreachable)
+                     unreachable, counter)
 
 
 def _classify(mission: Mission, geometric: Dfts, dfts: Dfts, pruned: Sequence[reach.Edge],
@@ -220,8 +222,11 @@ def _classify(mission: Mission, geometric: Dfts, dfts: Dfts, pruned: Sequence[re
         return Reason("conflicting-assumptions",
                       f"some runs from {where} meet the guarantees, but none that keeps the "
                       "assumptions: by keeping them the environment wins"), None
-    return Reason("counter-play", f"from {where} the environment can keep its assumptions "
-                                  "and still stop the swarm (see the counter-play)"), None
+    denied = [c for c in core if c.kind is ClauseKind.LIVENESS][counter.denied(start)] \
+        if any(c.kind is ClauseKind.LIVENESS for c in core) else None
+    what = f"'{denied.text}'" if denied else "the safety guarantees"
+    return Reason("counter-play", f"from {where} the environment can keep its assumptions and "
+                                  f"still deny {what}"), None
 
 
 def _state_text(mission: Mission, state: reach.StateKey) -> str:

@@ -1,0 +1,153 @@
+"""`swarmspec explain` and `swarmspec play` from the command line, and `check`'s reason line."""
+
+from __future__ import annotations
+
+import io
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+import jsonschema
+import pytest
+
+from swarmspec.cli import main
+
+ROOT = Path(__file__).resolve().parent.parent
+SCHEMA = json.loads((ROOT / "docs" / "cli-output.schema.json").read_text("utf-8"))
+UNREAL = "specs/unrealizable"
+
+
+@pytest.fixture(autouse=True)
+def _at_root(repo_root: Path) -> None:
+    """Paths in the output are relative to the repository root."""
+
+
+def document(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, dict[str, Any]]:
+    code = main(list(argv))
+    doc = json.loads(capsys.readouterr().out)
+    jsonschema.validate(doc, SCHEMA)
+    assert doc["command"] == argv[0] and doc["exit_code"] == code
+    return code, doc
+
+
+def test_explain_text_reason_first(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["explain", f"{UNREAL}/battery_drain.swarm"]) == 1
+    out = capsys.readouterr().out.splitlines()
+    assert out[0] == f"{UNREAL}/battery_drain.swarm: unrealizable"
+    assert out[1].startswith("  reason: environment counter-play: from (0,0) vertical")
+    assert any("guarantee always eventually (goal & battery)" in line for line in out)
+    assert any(line.strip().startswith("loop>") for line in out)
+    assert any("is never met" in line for line in out)
+
+
+def test_explain_json(capsys: pytest.CaptureFixture[str]) -> None:
+    code, doc = document(capsys, "explain", "--format", "json",
+                         f"{UNREAL}/door_never_opens.swarm")
+    assert code == 1
+    result = doc["result"]
+    assert result["reason"]["class"] == "conflicting-assumptions"
+    assert [c["text"] for c in result["core"]["assumptions"]] == ["always (!door -> next !door)"]
+    assert result["core"]["assumptions_role"] == "conflict"
+    play = result["counter_play"]
+    assert play["steps"][0] == {"step": 0, "cell": [0, 1], "formation": "line",
+                                "inputs": {"door": False}}
+    assert play["loop"] is not None and play["denied"]["text"] == "always eventually goal"
+
+
+def test_explain_pruned_moves_by_kind(capsys: pytest.CaptureFixture[str]) -> None:
+    code, doc = document(capsys, "explain", "--format", "json",
+                         f"{UNREAL}/pruned_switch.swarm")
+    assert code == 1 and doc["result"]["reason"]["class"] == "unreachable-pruned"
+    (kind,) = doc["result"]["pruned"]
+    assert kind["kind"] == "a switch from 'line' to 'wide'" and kind["reason"] == "slow"
+    assert "settle_time >=" in kind["fix"]
+    assert [2, 0] in [m[0] for m in kind["moves"]]
+
+
+def test_explain_realizable(capsys: pytest.CaptureFixture[str]) -> None:
+    code, doc = document(capsys, "explain", "--format", "json", "specs/corridor.swarm")
+    assert code == 0 and doc["result"]["realizable"] and doc["result"]["reason"] is None
+
+
+def test_explain_plot(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "counter.png"
+    assert main(["explain", f"{UNREAL}/battery_drain.swarm", "--plot", str(out)]) == 1
+    assert out.read_bytes().startswith(b"\x89PNG")
+    assert f"counter-play drawn: {out}" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("spec, flag, query, status, words", [
+    ("specs/contract_example.swarm", "--state", "(0,0) vertical", "present", "is in"),
+    (f"{UNREAL}/wide_goal.swarm", "--state", "(3,2) wide", "geometry",
+     "overlaps obstacle cell (2,2)"),
+    ("specs/contract_example.swarm", "--state", "(1,0) vertical", "only",
+     "line 36: only horizon may be used in 'corridor'"),
+    (f"{UNREAL}/wide_goal.swarm", "--move", "(2,1) wide -> (3,1) wide", "present", "is in"),
+    (f"{UNREAL}/wide_goal.swarm", "--move", "(3,1) wide -> (3,2) wide", "geometry",
+     "state (3,2) wide does not exist"),
+    ("specs/contract_example.swarm", "--move", "(0,0) vertical -> (1,0) vertical", "only",
+     "line 36"),
+    (f"{UNREAL}/slow_robots.swarm", "--move", "(0,0) line -> (1,0) line", "pruned",
+     "too slow"),
+    (f"{UNREAL}/pruned_switch.swarm", "--move", "(3,0) line -> (3,0) wide", "pruned",
+     "settle_time >="),
+])
+def test_explain_state_and_move(capsys: pytest.CaptureFixture[str], spec: str, flag: str,
+                                query: str, status: str, words: str) -> None:
+    code, doc = document(capsys, "explain", "--format", "json", spec, flag, query)
+    assert code == 0
+    answer = doc["result"]["query"]
+    assert answer["status"] == status and words in answer["message"], answer
+    assert main(["explain", spec, flag, query]) == 0
+    line = capsys.readouterr().out.splitlines()[0]
+    assert line.startswith(query) and (status == "present" or f"absent ({status})" in line)
+
+
+def test_explain_bad_query(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["explain", "specs/paper_case.swarm", "--state", "(0,0)"]) == 2
+    assert 'write a state as "(c,r) FORMATION"' in capsys.readouterr().err
+
+
+def test_check_prints_the_reason_line(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["check", f"{UNREAL}/closed_corridor.swarm"]) == 1
+    out = capsys.readouterr().out.splitlines()
+    assert out[1].startswith("  reason: unreachable (only rules): line 31: "
+                             "'only column in corridor' closes the way")
+    code, doc = document(capsys, "check", "--format", "json", f"{UNREAL}/walled_goal.swarm")
+    assert doc["result"]["reason"]["class"] == "unreachable-walls"
+    assert [2, 4] in doc["result"]["reason"]["cells"]
+
+
+def _play(monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str], spec: str,
+          keys: str) -> str:
+    monkeypatch.setattr(sys, "stdin", io.StringIO(keys))
+    assert main(["play", spec]) == 0
+    return capsys.readouterr().out
+
+
+def test_play_against_the_counter_strategy(monkeypatch: pytest.MonkeyPatch,
+                                           capsys: pytest.CaptureFixture[str]) -> None:
+    """The user drives the swarm home -> goal along the bottom row and up; the environment
+    drains the battery once the swarm has left home."""
+    keys = "2\n2\n2\n2\n2\n2\nq\n"  # east x 3, then north x 3 (each the 2nd entry)
+    out = _play(monkeypatch, capsys, f"{UNREAL}/battery_drain.swarm", keys)
+    assert "you move the swarm" in out
+    assert "step 3: (3,0) vertical" in out and "step 6: (3,3) vertical" in out
+    assert "the environment sets battery = false" in out
+    assert out.rstrip().endswith("keeps it from the core's guarantees")
+
+
+def test_play_blocked(monkeypatch: pytest.MonkeyPatch,
+                      capsys: pytest.CaptureFixture[str]) -> None:
+    out = _play(monkeypatch, capsys, f"{UNREAL}/start_breaks_safety.swarm", "")
+    assert "no move the safety guarantees allow: the environment wins" in out
+
+
+def test_play_with_the_strategy(monkeypatch: pytest.MonkeyPatch,
+                                capsys: pytest.CaptureFixture[str]) -> None:
+    out = _play(monkeypatch, capsys, "specs/paper_case.swarm", "1\n2\nx\n2\n")
+    assert "you set the inputs" in out
+    assert "step 0: the swarm goes to (0,0) vertical" in out
+    assert "pick a number from 1 to 2" in out
+    assert "step 2: the swarm goes to" in out and out.rstrip().endswith("stopped")
