@@ -151,3 +151,20 @@ def test_play_with_the_strategy(monkeypatch: pytest.MonkeyPatch,
     assert "step 0: the swarm goes to (0,0) vertical" in out
     assert "pick a number from 1 to 2" in out
     assert "step 2: the swarm goes to" in out and out.rstrip().endswith("stopped")
+
+
+def test_graph_dfts_pruned_marks_dropped_moves(capsys: pytest.CaptureFixture[str]) -> None:
+    code, doc = document(capsys, "graph", f"{UNREAL}/slow_robots.swarm", "--what", "dfts",
+                         "--pruned", "--format", "json")
+    graph = doc["result"]["graph"]
+    assert code == 0 and graph["pruned_edges"]
+    edges = {(e["from"], e["to"], e["action"]) for e in graph["edges"]}
+    for e in graph["pruned_edges"]:
+        assert e["reason"] in ("slow", "stuck", "handover")
+        assert (e["from"], e["to"], e["action"]) not in edges  # dropped, not kept
+    assert main(["graph", f"{UNREAL}/slow_robots.swarm", "--what", "dfts", "--pruned"]) == 0
+    dot = capsys.readouterr().out
+    assert "(pruned: slow)" in dot and "style=dashed" in dot
+    assert main(["graph", f"{UNREAL}/slow_robots.swarm", "--what", "dfts"]) == 0
+    assert "pruned" not in capsys.readouterr().out
+    assert main(["graph", f"{UNREAL}/slow_robots.swarm", "--what", "strategy", "--pruned"]) == 2

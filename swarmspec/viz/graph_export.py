@@ -7,7 +7,7 @@ lists sorted; they are documented in docs/semantics.md.
 from __future__ import annotations
 
 import json
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from typing import Any
 
 from swarmspec.abstraction.dfts import Dfts
@@ -21,7 +21,13 @@ STRATEGY_JSON_VERSION = 2
 """Version of the strategy JSON (2: moves read the inputs through decision tables)."""
 
 
-def dfts_data(dfts: Dfts) -> dict[str, Any]:
+PrunedEdge = tuple[tuple[tuple[int, int], str], tuple[tuple[int, int], str], str, str]
+"""(from state, to state, action, the QP stage's reason: "slow", "stuck" or "handover")."""
+
+
+def dfts_data(dfts: Dfts, pruned: Sequence[PrunedEdge] | None = None) -> dict[str, Any]:
+    """The DFTS as data; with `pruned`, also the moves the QP stage dropped
+    (`pruned_edges`, between states that exist)."""
     grid = dfts.mission.grid
     states = sorted(dfts.states(), key=lambda s: (s[0][1], s[0][0],
                                                   dfts.formations.index(s[1])))
@@ -31,11 +37,16 @@ def dfts_data(dfts: Dfts) -> dict[str, Any]:
               "labels": list(dfts.labels((cell, f)))} for i, (cell, f) in enumerate(states)]
     edges = [{"from": ids[s], "to": ids[t], "action": a}
              for s in states for a, t in dfts.successors(s)]
-    return {"kind": "dfts", "version": JSON_VERSION, "mission": dfts.mission.name,
+    data = {"kind": "dfts", "version": JSON_VERSION, "mission": dfts.mission.name,
             "columns": grid.columns, "rows": grid.rows, "cell_size": grid.cell_size,
             "formations": {f.name: [list(o) for o in f.offsets]
                            for f in dfts.mission.formations},
             "states": nodes, "edges": edges}
+    if pruned is not None:
+        data["pruned_edges"] = [{"from": ids[a], "to": ids[b], "action": action,
+                                 "reason": reason}
+                                for a, b, action, reason in pruned if a in ids and b in ids]
+    return data
 
 
 def strategy_data(mission: Mission, strategy: Strategy) -> dict[str, Any]:
@@ -72,8 +83,10 @@ def _q(text: str) -> str:
     return '"' + text.replace('"', '\\"') + '"'
 
 
-def dfts_dot(dfts: Dfts) -> str:
-    data = dfts_data(dfts)
+def dfts_dot(dfts: Dfts, pruned: Sequence[PrunedEdge] | None = None) -> str:
+    """DOT text; pruned moves (with `pruned`) are dashed red edges labelled with the QP
+    stage's reason."""
+    data = dfts_data(dfts, pruned)
     lines = [f"digraph {_q('dfts ' + data['mission'])} {{", "  node [shape=box];"]
     for n in data["states"]:
         label = f"({n['cell'][0]},{n['cell'][1]}) {n['formation']}\\n{' '.join(n['labels'])}"
@@ -81,6 +94,10 @@ def dfts_dot(dfts: Dfts) -> str:
     for e in data["edges"]:
         if e["from"] != e["to"]:
             lines.append(f"  s{e['from']} -> s{e['to']} [label={_q(e['action'])}];")
+    for e in data.get("pruned_edges", []):
+        label = f"{e['action']} (pruned: {e['reason']})"
+        lines.append(f"  s{e['from']} -> s{e['to']} [label={_q(label)}, style=dashed, "
+                     "color=red, fontcolor=red];")
     lines.append("}")
     return "\n".join(lines) + "\n"
 
