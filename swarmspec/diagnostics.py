@@ -259,6 +259,11 @@ CODES: dict[str, str] = {
     "W703": "a region that lies entirely on obstacles",
     "W704": "a define that is never used",
     "W705": "a region with no cells",
+    "W706": "an input used in no assumption or guarantee (it multiplies the game)",
+    "W707": "a liveness guarantee already met by an assumption or by staying at the start",
+    "W708": "an assumption the swarm's own state can make false",
+    "W709": "an 'only' rule under which no allowed formation fits some cell of its region",
+    "W710": "a liveness guarantee that holds in no state the start can reach",
     "I701": "a guarantee that holds by construction (the swarm never enters obstacles)",
     "I702": "a guarantee that is always true",
 }

@@ -31,7 +31,6 @@ from swarmspec.source import SourceFile, read_source
 if TYPE_CHECKING:  # the later stages are imported where they run: `check` needs none of them
     from swarmspec.abstraction.feasibility import Abstraction
     from swarmspec.abstraction.pruning import PrunedKind
-    from swarmspec.synthesis.reasons import Diagnosis
     from swarmspec.campaign.spec import Target
     from swarmspec.codegen import emit
     from swarmspec.monitor import MonitorReport
@@ -39,6 +38,7 @@ if TYPE_CHECKING:  # the later stages are imported where they run: `check` needs
     from swarmspec.simulation.disturbance import Disturbance
     from swarmspec.simulation.simulate import Environment
     from swarmspec.synthesis import Progress, SynthesisResult
+    from swarmspec.synthesis.reasons import Diagnosis
     from swarmspec.synthesis.strategy import Strategy
 
 

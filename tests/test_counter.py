@@ -76,7 +76,7 @@ def replay(game: bdd_game.Game, play: Play) -> None:
     cl = game.clauses
     first = play.positions[0]
     assert _true(game, cl.init_inputs, _bits(game, first))
-    steps = list(zip(play.positions, play.positions[1:]))
+    steps = list(zip(play.positions, play.positions[1:], strict=False))
     if play.loop is not None:
         steps.append((play.positions[-1], play.positions[play.loop]))
     for a, b in steps:
@@ -125,3 +125,25 @@ def test_counter_play_with_liveness_assumptions() -> None:
 def test_realizable_mission_has_no_diagnosis() -> None:
     explained = _explained(ROOT / "specs" / "paper_case.swarm")
     assert explained.result.realizable and explained.diagnosis is None
+
+
+@pytest.mark.parametrize("path", [*SPECS, ROOT / "specs" / "paper_case.swarm",
+                                  ROOT / "specs" / "warehouse.swarm"], ids=lambda p: p.stem)
+def test_reachable_is_networkx_descendants(path: Path) -> None:
+    """The sparse breadth-first search of `reach.reachable` against networkx on the DFTS."""
+    import networkx as nx
+
+    from swarmspec.abstraction import reach
+
+    checked = pipeline.lint_file(path)
+    assert checked.mission is not None and checked.dfts is not None
+    d, names = checked.dfts, checked.mission.formation_names
+    starts = reach.start_keys(checked.mission)
+    graph = d.to_networkx()
+    expected = set()
+    for f, c, r in starts:
+        if ((c, r), names[f]) in graph:
+            expected |= {((c, r), names[f])} | nx.descendants(graph, ((c, r), names[f]))
+    seen = reach.reachable(d, starts)
+    got = {((int(c), int(r)), names[f]) for f, c, r in zip(*seen.nonzero(), strict=True)}
+    assert got == expected

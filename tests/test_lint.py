@@ -27,6 +27,7 @@ end
 formation line = (-0.35, 0) (0, 0) (0.35, 0)
 input battery : bool = true
 start home line
+assume always eventually battery
 guarantee always eventually goal
 """
 
@@ -46,13 +47,13 @@ def test_unused_region_warns() -> None:
     (d,) = result.diagnostics
     assert (d.code, d.severity, d.message) == ("W701", Severity.WARNING,
                                                "region 'spare' is declared but never used")
-    assert (d.span.line, d.span.column) == (19, 8)
+    assert (d.span.line, d.span.column) == (20, 8)
     assert result.mission is not None  # warnings do not stop the mission
 
 
 def test_unused_legend_region_warns() -> None:
     text = BASE.replace("guarantee always eventually goal", "guarantee always eventually home")
-    assert lint_codes(text) == ["W701"]
+    assert lint_codes(text) == ["W701", "W707"]  # goal unused; home is met at the start
 
 
 def test_regions_used_only_by_only_start_or_other_regions_are_used() -> None:
@@ -106,3 +107,35 @@ def test_example_specs_are_lint_clean(name: str, repo_root: Path) -> None:
     result = load(path)
     assert result.mission is not None
     assert [d for d in result.diagnostics if d.severity is not Severity.INFO] == []
+
+
+# --- issue 13: warnings that prevent unrealizable or vacuous missions ------------------------
+
+def test_unused_input_warns() -> None:
+    text = BASE.replace("assume always eventually battery\n", "")
+    result = load_text(text, "t.swarm")
+    (d,) = result.diagnostics
+    assert d.code == "W706" and "'battery'" in d.message and "by 2" in d.message
+    assert (d.span.line, d.span.column) == (16, 1)
+
+
+def test_liveness_implied_by_assumption_or_start_warns() -> None:
+    implied = BASE + "guarantee always eventually (battery | goal)\n"
+    assert lint_codes(implied) == ["W707"]
+    assert lint_codes(BASE + "guarantee always eventually (goal & battery)\n") == []
+    parked = BASE.replace("eventually goal", "eventually (home | !battery)")
+    assert lint_codes(parked) == ["W701", "W707"]
+    # one liveness guarantee met at the start is fine while another makes the swarm move
+    assert lint_codes(BASE + "guarantee always eventually home\n") == []
+
+
+def test_assumption_about_the_swarm_warns() -> None:
+    (d,) = load_text(BASE + "assume always eventually home\n", "t.swarm").diagnostics
+    assert d.code == "W708" and "by staying" in d.message and "(0,1)" in d.message
+    (d,) = load_text(BASE + "assume always (home -> battery & !battery)\n",
+                     "t.swarm").diagnostics
+    assert d.code == "W708" and "by moving" in d.message and "(0,0) in formation 'line'" \
+        in d.message
+    # a reaction to the swarm is what assumptions are for
+    assert lint_codes(BASE + "assume always (goal -> next battery)\n") == []
+    assert lint_codes(BASE + "assume always eventually (goal -> battery)\n") == []

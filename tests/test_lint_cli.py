@@ -25,6 +25,7 @@ end
 formation line = (-0.35, 0) (0, 0) (0.35, 0)
 start home line
 guarantee always eventually home
+guarantee always eventually !home
 """
 
 
@@ -64,7 +65,7 @@ def test_errors_exit_1_and_are_all_reported(tmp_path: Path,
     code, _, err = run(capsys, path)
     assert code == 1
     assert f"{path}:14:7: error[E203]: unknown region 'hme'" in err
-    assert f"{path}:16:29: error[E205]: unknown name 'gaol'" in err
+    assert f"{path}:17:29: error[E205]: unknown name 'gaol'" in err
     assert err.rstrip().endswith(f"{path}: 2 errors, 0 warnings")
 
 

@@ -10,11 +10,14 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Iterator
 
+import numpy as np
+
+from swarmspec.abstraction import reach
 from swarmspec.abstraction.dfts import Dfts
 from swarmspec.abstraction.explain import why_missing
 from swarmspec.abstraction.timing import certificate_time, one_cell_move
 from swarmspec.diagnostics import Diagnostic, Note, warning
-from swarmspec.mission import Mission
+from swarmspec.mission import ClauseKind, Mission
 
 Check = Callable[[Mission, Dfts], Iterator[Diagnostic]]
 
@@ -63,7 +66,57 @@ def settle_time_below_certificate(mission: Mission, dfts: Dfts) -> Iterator[Diag
                    f"{math.ceil(speed * 100) / 100:g}")
 
 
-CHECKS: tuple[Check, ...] = (unusable_formations, settle_time_below_certificate)
+def only_leaves_no_formation(mission: Mission, dfts: Dfts) -> Iterator[Diagnostic]:
+    """`only` rules under which no allowed formation fits some free cell of the region
+    (though another formation would): the swarm can never be in those cells."""
+    if not mission.only:
+        return
+    bare = reach.without_only(mission)  # geometry alone
+    names = mission.formation_names
+    for rule in mission.only:
+        region = mission.region(rule.region).cells
+        allowed = [names.index(f) for f in rule.formations]
+        closed = sorted(cell for cell in region
+                        if mission.grid.contains(cell) and bare.exists[:, cell[0], cell[1]].any()
+                        and not bare.exists[allowed, cell[0], cell[1]].any())
+        if not closed:
+            continue
+        c, r = closed[0]
+        why = "; ".join(f"{f}: {why_missing(mission, (c, r), f)}" for f in rule.formations)
+        yield warning("W709", f"under this rule no allowed formation fits in "
+                              f"{reach.cells_text(closed)} of '{rule.region}': the swarm can "
+                              "never be there", rule.span,
+                      notes=[Note(f"at ({c},{r}): {why}")],
+                      suggestion="allow a formation that fits there, or leave those cells out "
+                                 "of the region")
+
+
+def unreachable_liveness(mission: Mission, dfts: Dfts) -> Iterator[Diagnostic]:
+    """Liveness guarantees that hold in no state the start reaches (by the map and the
+    `only` rules; the QP stage's pruning comes later, in `check`)."""
+    live = [c for c in mission.guarantees if c.kind is ClauseKind.LIVENESS]
+    if not live or not dfts.exists.any():
+        return
+    seen: np.ndarray | None = None
+    for clause in live:
+        target = reach.goal_table(mission, clause.body)
+        if not target.any():
+            continue  # a contradiction: not a question of reachability
+        seen = reach.reachable(dfts, reach.start_keys(mission)) if seen is None else seen
+        if (target & seen).any():
+            continue
+        found = reach.diagnose(mission, dfts, dfts, (), clause)
+        if found is None:
+            continue
+        yield warning("W710", "no state where this liveness guarantee holds is reachable "
+                              f"from the start: {found.message}", clause.span,
+                      notes=[Note("the rule", r.span)
+                             for r in found.rules],
+                      suggestion="the mission is unrealizable: 'swarmspec explain' says more")
+
+
+CHECKS: tuple[Check, ...] = (unusable_formations, settle_time_below_certificate,
+                             only_leaves_no_formation, unreachable_liveness)
 
 
 def run(mission: Mission, dfts: Dfts) -> list[Diagnostic]:

@@ -66,7 +66,7 @@ def goal_table(mission: Mission, body: fm.Formula) -> np.ndarray:
     out = np.zeros(shape, dtype=bool)
     algebra = fm.bitwise(lambda v: np.full(shape, v), np.equal)
     for values in product(*domains):
-        env = dict(zip(names, values, strict=True))
+        env: dict[str, object] = dict(zip(names, values, strict=True))
 
         def leaf(a: fm.Atom | fm.Compare, primed: bool, env: dict[str, object] = env
                  ) -> np.ndarray:
@@ -85,23 +85,36 @@ def goal_table(mission: Mission, body: fm.Formula) -> np.ndarray:
 
 
 def reachable(d: Dfts, starts: Iterable[StateKey]) -> np.ndarray:
-    """`seen[f, c, r]`: the state is reachable from `starts` along the DFTS's edges."""
-    seen = np.zeros(d.exists.shape, dtype=bool)
-    for f, c, r in starts:
-        seen[f, c, r] = bool(d.exists[f, c, r])
-    n = len(d.formations)
-    while True:
-        new = seen.copy()
-        for f in range(n):
-            for k, (_, (dx, dy)) in enumerate(DIRECTIONS):
-                moved = seen[f] & d.moves[f, k]
-                new[f] |= np.roll(moved, (dx, dy), axis=(0, 1))  # moves never wrap around
-            for g in range(n):
-                if g != f:
-                    new[g] |= seen[f] & d.switches[f, g]
-        if (new == seen).all():
-            return seen
-        seen = new
+    """`seen[f, c, r]`: the state is reachable from `starts` along the DFTS's edges (one
+    breadth-first search over the sparse edge matrix, plus a source joined to the starts:
+    a sweep per cell of distance costs seconds on a 1024 x 1024 map)."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import breadth_first_order
+
+    shape = d.exists.shape
+    size = int(np.prod(shape))
+    index = np.arange(size).reshape(shape)
+    src, dst = [], []
+    for f in range(len(d.formations)):
+        for k, (_, (dx, dy)) in enumerate(DIRECTIONS):
+            cs, rs = np.nonzero(d.moves[f, k])
+            src.append(index[f, cs, rs])
+            dst.append(index[f, cs + dx, rs + dy])
+        for g in range(len(d.formations)):
+            if g != f:
+                cs, rs = np.nonzero(d.switches[f, g])
+                src.append(index[f, cs, rs])
+                dst.append(index[g, cs, rs])
+    seeds = [index[f, c, r] for f, c, r in starts if d.exists[f, c, r]]
+    src.append(np.full(len(seeds), size, dtype=np.int64))
+    dst.append(np.asarray(seeds, dtype=np.int64))
+    rows, cols = np.concatenate(src), np.concatenate(dst)
+    graph = coo_matrix((np.ones(len(rows), dtype=np.int8), (rows, cols)),
+                       shape=(size + 1, size + 1)).tocsr()
+    order = breadth_first_order(graph, size, directed=True, return_predecessors=False)
+    seen = np.zeros(size + 1, dtype=bool)
+    seen[order] = True
+    return seen[:size].reshape(shape)
 
 
 def start_keys(mission: Mission) -> list[StateKey]:
@@ -166,7 +179,7 @@ def _forbidding(mission: Mission, states: np.ndarray) -> tuple[OnlyRule, ...]:
     return tuple(out)
 
 
-def _rule_text(rule: OnlyRule) -> str:
+def rule_text(rule: OnlyRule) -> str:
     return f"line {rule.span.line}: 'only {', '.join(rule.formations)} in {rule.region}'"
 
 
@@ -178,7 +191,7 @@ def _only_forbids(mission: Mission, goal: Clause, states: np.ndarray) -> Unreach
     return Unreachable(
         "only", goal,
         f"'{goal.text}' needs {', '.join(forms)} at {cells_text(cells)}, which "
-        f"{'; '.join(_rule_text(r) for r in rules)} forbids", cells, forms, rules)
+        f"{'; '.join(rule_text(r) for r in rules)} forbids", cells, forms, rules)
 
 
 def _does_not_fit(mission: Mission, goal: Clause, target: np.ndarray) -> Unreachable:
@@ -211,7 +224,7 @@ def _only_closes(mission: Mission, goal: Clause, target: np.ndarray, starts: lis
     cells = tuple(sorted(set().union(*(mission.region(r.region).cells for r in rules))))
     return Unreachable(
         "only", goal,
-        f"{'; '.join(_rule_text(r) for r in rules)} closes the way to '{goal.text}': "
+        f"{'; '.join(rule_text(r) for r in rules)} closes the way to '{goal.text}': "
         "without it the start reaches the goal", cells, (),
         rules)
 

@@ -152,6 +152,9 @@ def _play_inputs(mission: Mission, strategy: object, lines: Iterator[str], steps
         valuation = shown[pick]
         node = (strategy.initial_node(cell, valuation) if node is None or entered is None
                 else strategy.next_node(node, entered, valuation))
+        if node is None:  # initial_valuations lists only admissible ones
+            print("  these inputs break an initial assumption", file=out)
+            return
         entered = valuation
         (c, r), f = strategy.outputs[node]
         print(f"step {turn}: the swarm goes to ({c},{r}) {f} (pursuing guarantee "

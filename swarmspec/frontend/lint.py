@@ -150,12 +150,118 @@ def arrival_outside_the_cell(tree: sx.File, mission: Mission) -> Iterator[Diagno
                               f", e.g. {cell / 4:g}"))
 
 
+def unused_inputs(tree: sx.File, mission: Mission) -> Iterator[Diagnostic]:
+    """Inputs no clause mentions: each still multiplies the game's input space."""
+    used = {a.name for clause in (*mission.assumptions, *mission.guarantees)
+            for a in fm.atoms(clause.body)}
+    for inp in mission.inputs:
+        if inp.name not in used:
+            size = len(inp.domain) if not inp.is_bool else 2
+            yield warning("W706", f"input '{inp.name}' is used in no assumption or guarantee: it "
+                                  f"multiplies the game's input space by {size} for nothing",
+                          inp.span, suggestion="use it in a formula or remove it")
+
+
+def _system_key(atom: fm.Atom | fm.Compare) -> bool:
+    return isinstance(atom, fm.Atom) and atom.kind in ("region", "formation")
+
+
+def _state_values(mission: Mission, cell: tuple[int, int], formation: str
+                  ) -> dict[tuple[bool, str], bool]:
+    """The current-step system atoms at (cell, formation), keyed like `_key`."""
+    inside = set(mission.regions_of(cell))
+    values = {(False, r.name): r.name in inside for r in mission.regions}
+    values.update({(False, f.name): f.name == formation for f in mission.formations})
+    return values
+
+
+def _label_patterns(mission: Mission) -> dict[frozenset[str], tuple[int, int]]:
+    """Each distinct set of regions a free cell lies in, with its first such cell."""
+    free = set(mission.grid.free_cells())
+    covering: dict[tuple[int, int], set[str]] = {}
+    for region in mission.regions:
+        for cell in region.cells & free:
+            covering.setdefault(cell, set()).add(region.name)
+    patterns: dict[frozenset[str], tuple[int, int]] = {}
+    for cell in sorted(covering):
+        patterns.setdefault(frozenset(covering[cell]), cell)
+    bare = min(free - set(covering), default=None)
+    if bare is not None:
+        patterns[frozenset()] = bare
+    return dict(sorted(patterns.items(), key=lambda item: item[1]))
+
+
+def _falsified_at(mission: Mission, body: fm.Formula) -> tuple[tuple[int, int], str] | None:
+    """A state (free cell, formation) at which no inputs, current or next, make `body`
+    true: there the swarm alone breaks it (inputs treated as independent, so this errs
+    towards not reporting)."""
+    for cell in _label_patterns(mission).values():
+        for formation in mission.formation_names:
+            if _valid(fm.Not(body, body.span), _state_values(mission, cell, formation)):
+                return cell, formation
+    return None
+
+
+def assumptions_about_the_swarm(tree: sx.File, mission: Mission) -> Iterator[Diagnostic]:
+    """Assumptions that the swarm's own state can make false (the strategy may then 'win'
+    by breaking them rather than by meeting the guarantees)."""
+    for clause in mission.assumptions:
+        if clause.kind is ClauseKind.INIT or not any(
+                _system_key(a) for _, a in _leaves(clause.body)):
+            continue
+        found = _falsified_at(mission, clause.body)
+        if found is None:
+            continue
+        (c, r), formation = found
+        how = ("by staying" if clause.kind is ClauseKind.LIVENESS else "by moving") + \
+            f" where no inputs satisfy it, e.g. at ({c},{r}) in formation '{formation}'"
+        yield warning("W708", "this assumption constrains the swarm, not the environment: the "
+                              f"swarm can break it {how}", clause.span,
+                      notes=[Note("a controller that breaks an assumption meets the "
+                                  "specification vacuously, so synthesis may choose that "
+                                  "instead of the guarantees")],
+                      suggestion="state assumptions about the inputs only, or as a reaction "
+                                 "(always (door -> next open))")
+
+
+def implied_liveness(tree: sx.File, mission: Mission) -> Iterator[Diagnostic]:
+    """Liveness guarantees that an assumption already implies, or that the start meets
+    for ever when every liveness guarantee does (the swarm then never needs to move)."""
+    live = [c for c in mission.guarantees if c.kind is ClauseKind.LIVENESS]
+    implied = set()
+    for clause in live:
+        for a in mission.assumptions:
+            if a.kind is ClauseKind.LIVENESS and _valid(
+                    fm.Implies(a.body, clause.body, clause.span), {}):
+                yield warning("W707", "this liveness guarantee is already met whenever the "
+                                      f"assumption on line {a.span.line} holds: it asks nothing "
+                                      "of the swarm", clause.span,
+                              notes=[Note("the assumption implying it", a.span)],
+                              suggestion="remove it, or say what the swarm must do")
+                implied.add(clause.span)
+                break
+    start = mission.start
+    parked = [c for c in live if all(_valid(c.body, _state_values(mission, cell,
+                                                                  start.formation))
+                                     for cell in start.cells)]
+    if live and len(parked) == len(live):
+        for clause in (c for c in parked if c.span not in implied):
+            yield warning("W707", "this liveness guarantee holds at the start whatever the "
+                                  "inputs, like every other: the swarm meets the mission by "
+                                  "never moving", clause.span,
+                          notes=[Note("the start", start.span)],
+                          suggestion="add the goal the swarm should visit")
+
+
 CHECKS: tuple[Check, ...] = (
     unused_regions,
     unused_defines,
     unreachable_regions,
     vacuous_guarantees,
     arrival_outside_the_cell,
+    unused_inputs,
+    assumptions_about_the_swarm,
+    implied_liveness,
 )
 
 
