@@ -253,6 +253,7 @@ CODES: dict[str, str] = {
     "E606": "'next' outside 'always'",
     "E608": "'always' inside 'always'",
     "E609": "an initial assumption that constrains the swarm",
+    "E610": "assumptions the environment cannot keep (every controller wins vacuously)",
     # W7xx / I7xx: lint
     "W701": "a region that is declared but never used",
     "W702": "a formation that fits in no free cell of the map",
@@ -264,6 +265,7 @@ CODES: dict[str, str] = {
     "W708": "an assumption the swarm's own state can make false",
     "W709": "an 'only' rule under which no allowed formation fits some cell of its region",
     "W710": "a liveness guarantee that holds in no state the start can reach",
+    "W711": "assumptions the swarm can force the environment to break (not well-separated)",
     "I701": "a guarantee that holds by construction (the swarm never enters obstacles)",
     "I702": "a guarantee that is always true",
 }

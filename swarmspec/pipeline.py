@@ -81,6 +81,25 @@ def lint_source(source: SourceFile) -> Checked:
     return Checked(front.source, mission, d if mission else None, diagnostics, timings)
 
 
+def check_assumptions(checked: Checked) -> Checked:
+    """`checked` plus the assumption checks that need the game (E610 assumptions the
+    environment cannot keep, W711 not well-separated: `synthesis/separation.py`); `check`
+    runs them, plain lint does not (they solve games)."""
+    if not checked.ok or checked.mission is None or checked.dfts is None:
+        return checked
+    from swarmspec.synthesis import separation
+
+    t0 = time.perf_counter()
+    found = separation.run(checked.mission, checked.dfts)
+    if not found:
+        return checked
+    diagnostics = tuple(sorted_unique([*checked.diagnostics, *found]))
+    ok = not has_errors(diagnostics)
+    return Checked(checked.source, checked.mission if ok else None,
+                   checked.dfts if ok else None, diagnostics,
+                   {**checked.timings, "assumptions": round(time.perf_counter() - t0, 4)})
+
+
 def lint_file(path: str | Path) -> Checked:
     """`lint_source` of a file; raises `source.SourceError` when it cannot be read."""
     return lint_source(read_source(path))

@@ -190,6 +190,7 @@ def test_an_internal_error_still_gives_one_document(capsys: pytest.CaptureFixtur
         raise RuntimeError("boom")
 
     monkeypatch.setattr(swarmspec.pipeline, "synthesize", broken)
+    monkeypatch.setattr(swarmspec.pipeline, "synthesize_abstraction", broken)  # check's
     code, doc = document(capsys, "check", "--format", "json", PAPER)
     assert code == 2 and doc["error"] == "internal error: RuntimeError: boom"
 

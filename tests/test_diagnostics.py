@@ -35,7 +35,7 @@ from swarmspec.diagnostics import (
 )
 from swarmspec.frontend import load_text
 from swarmspec.limits import MAX_FILE_BYTES
-from swarmspec.pipeline import lint_file
+from swarmspec.pipeline import check_assumptions, lint_file
 from swarmspec.source import SourceFile
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -152,7 +152,8 @@ def test_every_code_is_documented() -> None:
 # --- golden files ----------------------------------------------------------------------------
 
 def rendered(name: str) -> str:
-    result = lint_file(f"tests/golden/diagnostics/{name}")
+    """What `swarmspec lint` reports: lint, and the assumption checks that solve games."""
+    result = check_assumptions(lint_file(f"tests/golden/diagnostics/{name}"))
     return render_all(result.diagnostics, result.source) + "\n"
 
 

@@ -168,3 +168,28 @@ def test_graph_dfts_pruned_marks_dropped_moves(capsys: pytest.CaptureFixture[str
     assert main(["graph", f"{UNREAL}/slow_robots.swarm", "--what", "dfts"]) == 0
     assert "pruned" not in capsys.readouterr().out
     assert main(["graph", f"{UNREAL}/slow_robots.swarm", "--what", "strategy", "--pruned"]) == 2
+
+
+def test_check_refuses_assumptions_the_environment_cannot_keep(
+        capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    path = "tests/golden/diagnostics/E610_assumptions_cannot_be_kept.swarm"
+    code, doc = document(capsys, "check", path, "--format", "json")
+    (found,) = doc["files"][0]["diagnostics"]
+    assert code == 1 and found["code"] == "E610" and found["span"]["line"] == 21
+    assert [n["span"]["line"] for n in found["notes"] if n["span"]] == [22]
+    # without the liveness assumption the environment can keep the rest: no error
+    text = Path(path).read_text("utf-8").replace("assume always eventually open\n", "")
+    kept = tmp_path / "kept.swarm"
+    kept.write_text(text, "utf-8")
+    assert main(["check", str(kept)]) == 1  # now honestly unrealizable: the door stays shut
+    assert "E610" not in capsys.readouterr().err
+
+
+def test_check_warns_when_the_swarm_can_force_a_broken_assumption(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    path = "tests/golden/diagnostics/W711_not_well_separated.swarm"
+    assert main(["check", path]) == 0  # realizable, by keeping the door shut
+    err = capsys.readouterr().err
+    assert "warning[W711]" in err and "these 2 assumptions" in err
+    assert main(["check", "specs/paper_case.swarm"]) == 0
+    assert "W711" not in capsys.readouterr().err

@@ -104,7 +104,7 @@ def run(args: argparse.Namespace, out: Output) -> int:
     """Synthesize; exit 0 realizable, 1 unrealizable or errors, 2 cannot run."""
     t0 = time.perf_counter()
     with ProgressLine() as progress:
-        checked = load(args.file, out, args.stdin_filename)
+        checked = load(args.file, out, args.stdin_filename, assumptions=True)
         if isinstance(checked, int):
             return checked
         path = checked.source.name

@@ -57,14 +57,17 @@ def print_diagnostics(checked: pipeline.Checked, out: Output) -> None:
         print(render_all(checked.diagnostics, checked.source), file=sys.stderr)
 
 
-def load(path: str, out: Output, stdin_name: str | None = None) -> pipeline.Checked | int:
-    """Lint a mission (`-`: standard input) and report its diagnostics; an exit code if it
-    cannot go on."""
+def load(path: str, out: Output, stdin_name: str | None = None, assumptions: bool = False
+         ) -> pipeline.Checked | int:
+    """Lint a mission (`-`: standard input) and report its diagnostics (with `assumptions`,
+    also those of `pipeline.check_assumptions`); an exit code if it cannot go on."""
     try:
         source = read_input(path, stdin_name)
     except SourceError as exc:
         return out.refuse_file(display_name(path, stdin_name), str(exc))
     checked = pipeline.lint_source(source)
+    if assumptions:
+        checked = pipeline.check_assumptions(checked)
     print_diagnostics(checked, out)
     if not checked.ok:
         if out.text:

@@ -41,7 +41,7 @@ def add_stdin_filename(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace, out: Output) -> int:
     worst = EXIT_OK
     for path in expand(args.files):
-        outcome = load(path, out, args.stdin_filename)
+        outcome = load(path, out, args.stdin_filename, assumptions=True)
         if isinstance(outcome, int):
             worst = max(worst, outcome)
         elif out.text:

@@ -110,7 +110,7 @@ def cooperative(game: Game) -> Any:
         z = new_z
 
 
-def _start_has_play(game: Game, start: reach.StateKey) -> bool:
+def start_has_play(game: Game, start: reach.StateKey) -> bool:
     space = game.space
     init = space.bdd.let(space.state_bits(*start), game.clauses.init_inputs)
     return bool(init & space.bdd.let(space.state_bits(*start), cooperative(game))
@@ -130,7 +130,7 @@ def assumption_core(space: Space, dfts: Dfts, rel: Any, valid: Any, chosen: Sequ
     core = list(range(len(space.mission.assumptions)))
     for i in list(core):
         trial = [a for a in core if a != i]
-        if not _start_has_play(_game(space, dfts, rel, valid, chosen, trial), start):
+        if not start_has_play(_game(space, dfts, rel, valid, chosen, trial), start):
             core = trial
     return core
 
@@ -214,11 +214,11 @@ def _classify(mission: Mission, geometric: Dfts, dfts: Dfts, pruned: Sequence[re
                               found.formations, tuple(r.span for r in found.rules)), found
     chosen = list(game.clauses.chosen)
     bare = _game(space, game.dfts, game.dfts_rel, counter.ops.valid, chosen, [])
-    if not _start_has_play(bare, start.state):
+    if not start_has_play(bare, start.state):
         return Reason("conflicting-guarantees",
                       f"no run from {where} meets these guarantees together, whatever the "
                       "inputs do"), None
-    if not _start_has_play(game, start.state):
+    if not start_has_play(game, start.state):
         return Reason("conflicting-assumptions",
                       f"some runs from {where} meet the guarantees, but none that keeps the "
                       "assumptions: by keeping them the environment wins"), None
