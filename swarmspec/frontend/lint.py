@@ -176,16 +176,22 @@ def _state_values(mission: Mission, cell: tuple[int, int], formation: str
 
 
 def _label_patterns(mission: Mission) -> dict[frozenset[str], tuple[int, int]]:
-    """Each distinct set of regions a free cell lies in, with its first such cell."""
-    free = set(mission.grid.free_cells())
+    """Each distinct set of regions a free cell lies in, with its first such cell (region
+    by region, not cell by cell: a 1024 x 1024 map has a million free cells)."""
+    grid = mission.grid
     covering: dict[tuple[int, int], set[str]] = {}
     for region in mission.regions:
-        for cell in region.cells & free:
-            covering.setdefault(cell, set()).add(region.name)
+        if region.name == OBSTACLE:
+            continue
+        for cell in region.cells:
+            if grid.contains(cell) and cell not in grid.obstacles:
+                covering.setdefault(cell, set()).add(region.name)
     patterns: dict[frozenset[str], tuple[int, int]] = {}
     for cell in sorted(covering):
         patterns.setdefault(frozenset(covering[cell]), cell)
-    bare = min(free - set(covering), default=None)
+    cells = ((c, r) for c in range(grid.columns) for r in range(grid.rows))
+    bare = next((cell for cell in cells if cell not in covering
+                 and cell not in grid.obstacles), None)
     if bare is not None:
         patterns[frozenset()] = bare
     return dict(sorted(patterns.items(), key=lambda item: item[1]))
