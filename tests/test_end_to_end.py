@@ -98,10 +98,12 @@ def test_contradictory_initial_assumptions_are_flagged(tmp_path: Path,
                                                        ) -> None:
     spec = tmp_path / "vacuous.swarm"
     spec.write_text(VACUOUS, encoding="utf-8")
-    assert main(["check", str(spec)]) == 0
-    assert "holds only vacuously" in capsys.readouterr().err
-    out = tmp_path / "vacuous.py"
+    assert main(["check", str(spec)]) == 1  # E610: the environment cannot keep it
+    err = capsys.readouterr().err
+    assert "error[E610]" in err and "declared initial value of 'battery'" in err
+    out = tmp_path / "vacuous.py"  # compile runs no game-level lint: it still warns
     assert main(["compile", str(spec), "-o", str(out)]) == 0
+    assert "holds only vacuously" in capsys.readouterr().err
     module = load_module(out)
     ctl = module.Controller()
     with pytest.raises(module.AssumptionViolation):

@@ -86,6 +86,8 @@ def _where(mission: Mission, start: reach.StateKey) -> str:
 def _cannot_keep(mission: Mission, core: list[int], start: reach.StateKey) -> Diagnostic:
     clauses = [mission.assumptions[i] for i in core] or list(mission.assumptions)
     first, rest = clauses[0], clauses[1:]
+    declared = [f"'{i.name}'" for i in mission.inputs if i.initial is not None] \
+        if any(c.kind is ClauseKind.INIT for c in clauses) else []
     return error(
         "E610", "the environment cannot keep its assumptions: from the start "
                 f"{_where(mission, start)} no run meets "
@@ -94,6 +96,8 @@ def _cannot_keep(mission: Mission, core: list[int], start: reach.StateKey) -> Di
                 + ", whatever the inputs and the swarm (within its safety guarantees) do",
         first.span,
         notes=[Note("together with this assumption", c.span) for c in rest]
+              + ([Note(f"with the declared initial value of {', '.join(declared)}")]
+                 if declared else [])
               + [Note("every controller then meets the mission vacuously, by the environment "
                       "breaking an assumption: synthesis would call it realizable")],
         suggestion="weaken or remove one of them")
