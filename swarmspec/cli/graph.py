@@ -62,11 +62,11 @@ def graph(what: str, checked: pipeline.Checked, as_json: bool, pruned: bool = Fa
 def run(args: argparse.Namespace, out: Output) -> int:
     from swarmspec.viz.graph_export import to_json
 
+    if args.pruned and args.what != "dfts":
+        return out.cannot_run("--pruned goes with --what dfts (a strategy uses no pruned move)")
     checked = load(args.file, out)
     if isinstance(checked, int):
         return checked
-    if args.pruned and args.what != "dfts":
-        return out.cannot_run("--pruned goes with --what dfts (a strategy uses no pruned move)")
     shown = graph(args.what, checked, out.json, args.pruned)
     if shown is None:
         print(f"{args.file}: unrealizable, there is no strategy to show", file=sys.stderr)
