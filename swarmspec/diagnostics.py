@@ -253,7 +253,7 @@ CODES: dict[str, str] = {
     "E606": "'next' outside 'always'",
     "E608": "'always' inside 'always'",
     "E609": "an initial assumption that constrains the swarm",
-    "E610": "assumptions the environment cannot keep (every controller wins vacuously)",
+    "E610": "assumptions no run keeps (the liveness guarantees then ask nothing)",
     # W7xx / I7xx: lint
     "W701": "a region that is declared but never used",
     "W702": "a formation that fits in no free cell of the map",

@@ -139,3 +139,38 @@ def test_assumption_about_the_swarm_warns() -> None:
     # a reaction to the swarm is what assumptions are for
     assert lint_codes(BASE + "assume always (goal -> next battery)\n") == []
     assert lint_codes(BASE + "assume always eventually (goal -> battery)\n") == []
+
+
+def test_warnings_keep_their_promises_on_random_missions() -> None:
+    """What the messages claim, measured on random missions: W710 (a liveness guarantee
+    unreachable from the start) means unrealizable; E610 (assumptions no run keeps) means
+    every run breaks an assumption, so the mission is realizable exactly when it is with
+    its liveness guarantees dropped."""
+    import sys
+    from dataclasses import replace
+
+    from swarmspec import pipeline
+    from swarmspec.mission import ClauseKind
+    from swarmspec.source import SourceFile
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from missions import random_mission_text
+
+    seen = {"W710": 0, "E610": 0}
+    for seed in range(40):
+        source = SourceFile(f"r{seed}.swarm", random_mission_text(seed))
+        plain = pipeline.lint_source(source)
+        codes = {d.code for d in pipeline.check_assumptions(plain).diagnostics}
+        if "W710" in codes:
+            seen["W710"] += 1
+            assert not pipeline.synthesize(plain).realizable, seed
+        if "E610" in codes:
+            seen["E610"] += 1
+            mission = plain.mission
+            assert mission is not None
+            safe = replace(mission, guarantees=tuple(
+                g for g in mission.guarantees if g.kind is not ClauseKind.LIVENESS))
+            without = replace(plain, mission=safe)
+            assert (pipeline.synthesize(plain).realizable
+                    == pipeline.synthesize(without).realizable), seed
+    assert seen["W710"] >= 3 and seen["E610"] >= 1, seen

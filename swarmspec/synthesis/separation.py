@@ -1,9 +1,9 @@
 """Checks of the assumptions that need the game: assumptions the environment cannot keep
-(E610: every controller then wins vacuously) and assumptions the swarm can force it to
+(E610: every run breaks one, so the liveness guarantees ask nothing) and assumptions the swarm can force it to
 break (W711: the specification is not well-separated, Maoz and Ringert's term).
 
 Both are games without the liveness guarantees, built on the geometric DFTS: E610 asks
-whether any run at all (both sides cooperating, the swarm within its safety guarantees)
+whether any run at all (both sides cooperating, the swarm moving as the DFTS lets it)
 keeps every assumption from the start (`reasons.cooperative`); W711 solves the GR(1) game
 whose only system goal is `false`, which the swarm wins exactly where it can force the
 environment to violate a safety assumption or to miss a liveness assumption for ever.
@@ -36,12 +36,12 @@ def run(mission: Mission, dfts: Dfts) -> list[Diagnostic]:
     space = Space(mission)
     rel, valid = dfts_relation(space, dfts)
     safety = [i for i, g in enumerate(mission.guarantees) if g.kind is ClauseKind.SAFETY]
-    clauses = formulas(space, safety)
-    game = Game(mission, dfts, space, rel, valid & clauses.input_types, clauses)
+    clauses = formulas(space, [])  # the environment's question alone: the swarm may move
+    game = Game(mission, dfts, space, rel, valid & clauses.input_types, clauses)  # anyhow
     for start in starts:
         if not start_has_play(game, start):
-            return [_cannot_keep(mission, assumption_core(space, dfts, rel, valid, safety,
-                                                          start), start)]
+            return [_cannot_keep(mission, assumption_core(space, dfts, rel, valid, [], start),
+                                 start)]
     for start in starts:
         if _forced(space, dfts, rel, valid, safety, None, start):
             return [_not_separated(mission, _forcing_core(space, dfts, rel, valid, safety,
@@ -93,13 +93,14 @@ def _cannot_keep(mission: Mission, core: list[int], start: reach.StateKey) -> Di
                 f"{_where(mission, start)} no run meets "
                 + ("this assumption" if not rest else
                    f"these {len(clauses)} assumptions together")
-                + ", whatever the inputs and the swarm (within its safety guarantees) do",
+                + ", whatever the inputs and the swarm do",
         first.span,
         notes=[Note("together with this assumption", c.span) for c in rest]
               + ([Note(f"with the declared initial value of {', '.join(declared)}")]
                  if declared else [])
-              + [Note("every controller then meets the mission vacuously, by the environment "
-                      "breaking an assumption: synthesis would call it realizable")],
+              + [Note("every run then breaks an assumption, so the liveness guarantees ask "
+                      "nothing: any controller that keeps the safety guarantees 'meets' the "
+                      "mission")],
         suggestion="weaken or remove one of them")
 
 
