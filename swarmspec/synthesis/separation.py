@@ -1,6 +1,7 @@
 """Checks of the assumptions that need the game: assumptions the environment cannot keep
-(E610: every run breaks one, so the liveness guarantees ask nothing) and assumptions the swarm can force it to
-break (W711: the specification is not well-separated, Maoz and Ringert's term).
+(E610: every run breaks one, so the liveness guarantees ask nothing) and assumptions the
+swarm can force it to break (W711: the specification is not well-separated, Maoz and
+Ringert's term).
 
 Both are games without the liveness guarantees, built on the geometric DFTS: E610 asks
 whether any run at all (both sides cooperating, the swarm moving as the DFTS lets it)
