@@ -199,6 +199,7 @@ CODES: dict[str, str] = {
     "E008": "a parenthesis is opened but never closed",
     "E009": "the text is larger than the 4 MB limit",
     "E010": "the file is empty or holds only comments",
+    "E011": "more than MAX_TOKENS words and symbols outside the map",
     # E1xx: statements and blocks
     "E101": "a required statement or block is missing",
     "E102": "a statement that may appear once appears twice",
@@ -219,6 +220,8 @@ CODES: dict[str, str] = {
     "E211": "a define or region defined in terms of itself",
     "E212": "an input's initial value is not one of its values",
     "E213": "defines using defines (or regions using regions) more than 50 levels deep",
+    "E214": "a formula larger than MAX_EXPANDED_SIZE once its defines are expanded",
+    "E215": "a game above MAX_GAME_STATES, or an input with more than MAX_INPUT_VALUES values",
     "W201": "an enumerated input with a single value",
     # E3xx: workspace, map and legend
     "E301": "a map row of the wrong width",
@@ -229,6 +232,7 @@ CODES: dict[str, str] = {
     "E306": "a grid larger than MAX_CELLS cells",
     "E307": "an invalid legend glyph",
     "E308": "a glyph given twice in the legend",
+    "E309": "a cell size outside MIN_CELL_SIZE..MAX_CELL_SIZE metres",
     "W301": "a legend glyph that does not appear in the map",
     # E4xx: swarm, formations and numbers
     "E401": "a formation with the wrong number of offsets",
@@ -236,6 +240,7 @@ CODES: dict[str, str] = {
     "E404": "a parameter out of range",
     "E405": "a number too large to be represented",
     "E406": "a whole number expected",
+    "E410": "a formation reaching farther than MAX_FORMATION_EXTENT cells from its centroid",
     "E407": "a goal_tolerance that lets the centroid 'reach' a cell from outside it",
     "W401": "'separation' smaller than two robot radii",
     "W402": "formation offsets that are not centred on the centroid",

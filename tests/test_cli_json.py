@@ -175,7 +175,7 @@ def test_compile_graph_monitor_simulate(tmp_path: Path, capsys: pytest.CaptureFi
     code, doc = document(capsys, "simulate", "--format", "json", PAPER, "--duration", "-1")
     assert code == 2 and "--duration" in doc["error"]
     run_dir = tmp_path / "run"
-    code, doc = document(capsys, "simulate", "--format", "json", PAPER, "--duration", "1",
+    code, doc = document(capsys, "simulate", "--format", "json", PAPER, "--duration", "4",
                          "--out", str(run_dir))
     assert code in (0, 1) and doc["result"]["out"] == str(run_dir)
     code, doc = document(capsys, "monitor", "--format", "json", str(run_dir))

@@ -7,7 +7,7 @@ from pathlib import Path
 
 from swarmspec import pipeline
 from swarmspec.cli import check, lint, simulate
-from swarmspec.cli.common import EXIT_ERRORS, add_command, load
+from swarmspec.cli.common import EXIT_ERRORS, add_command, load, simulation_problem
 from swarmspec.cli.output import Output
 from swarmspec.codegen import emit
 from swarmspec.diagnostics import summary
@@ -21,7 +21,7 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     p.add_argument("--out", metavar="DIR",
                    help="where to write the run and the figures (default: runs/<mission> in "
                         "the user's swarmspec folder, ~/.cache/swarmspec)")
-    p.add_argument("--duration", type=float, default=60.0, metavar="S")
+    simulate.add_duration(p)
 
 
 def scenario_for(path: Path) -> Path | None:
@@ -39,6 +39,9 @@ def run(args: argparse.Namespace) -> int:
         return checked
     mission = checked.mission
     assert mission is not None
+    problem = simulation_problem(args.duration, 0.01, mission)
+    if problem is not None:
+        return report.cannot_run(problem)
     print(f"{args.file}: ok ({summary(checked.diagnostics)})")
     lint.print_classes(checked)
     print(f"\n== check: swarmspec check {args.file}")

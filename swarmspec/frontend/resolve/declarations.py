@@ -12,10 +12,11 @@ from swarmspec import formula as fm
 from swarmspec.controller.params import QpParams
 from swarmspec.diagnostics import Note, Span, error, warning
 from swarmspec.frontend import syntax as sx
-from swarmspec.frontend.resolve.context import Context, did_you_mean
+from swarmspec.frontend.resolve.context import RESERVED, Context, did_you_mean
 from swarmspec.frontend.resolve.grid import cell
-from swarmspec.frontend.resolve.params import Parameters
+from swarmspec.frontend.resolve.params import SWARM_PARAMS, Parameters
 from swarmspec.frontend.resolve.regions import Regions
+from swarmspec.limits import MAX_FORMATION_EXTENT
 from swarmspec.mission import Cell, Formation, Grid, Input, OnlyRule, Start
 
 BOOL_DOMAIN: tuple[bool, bool] = (False, True)
@@ -32,6 +33,8 @@ def mission_name(ctx: Context) -> str:
     stmt = ctx.single(sx.MissionStmt, "mission")
     if stmt is not None:
         return str(stmt.name.text)
+    if ctx.broke("mission"):
+        return "mission"  # no Mission comes out of a file with a syntax error anyway
     stem = ctx.file.rsplit("/", 1)[-1].removesuffix(".swarm")
     fallback = "".join(ch if ch.isalnum() or ch == "_" else "_" for ch in stem) or "mission"
     if fallback[0].isdigit():
@@ -83,6 +86,12 @@ def inputs(ctx: Context) -> dict[str, Input]:
 def _enum_domain(ctx: Context, stmt: sx.InputStmt) -> tuple[str, ...]:
     values: dict[str, Span] = {}
     for v in stmt.domain or ():
+        if v.text in RESERVED:
+            # `mode == next` would not parse: the value could never be compared with.
+            hint = ("for a yes/no signal declare 'input NAME : bool'"
+                    if v.text in ("true", "false") else f"choose another value, e.g. '{v.text}_'")
+            ctx.report(error("E202", f"'{v.text}' is a reserved word and cannot be a value of "
+                                     f"input '{stmt.name.text}'", v.span, suggestion=hint))
         if v.text in values:
             ctx.report(error("E201", f"value '{v.text}' is listed twice", v.span,
                              notes=[Note("first listed here", values[v.text])]))
@@ -116,9 +125,9 @@ def _initial_value(ctx: Context, stmt: sx.InputStmt,
 
 # -- formations ------------------------------------------------------------------
 
-def formations(ctx: Context, parameters: Parameters) -> dict[str, Formation]:
+def formations(ctx: Context, parameters: Parameters, grid: Grid | None) -> dict[str, Formation]:
     """The declared formations, by name, in file order; their geometry is checked against the
-    swarm block when it says how many robots there are."""
+    swarm block when it says how many robots there are, and against the cell size."""
     found: dict[str, Formation] = {}
     for stmt in ctx.statements(sx.FormationStmt):
         if not ctx.declared_here(stmt.name):
@@ -132,9 +141,12 @@ def formations(ctx: Context, parameters: Parameters) -> dict[str, Formation]:
             continue
         formation = Formation(stmt.name.text, tuple(offsets), stmt.span)
         found[stmt.name.text] = formation
-        if parameters.params is not None and parameters.swarm_span is not None:
+        if parameters.params is not None and parameters.swarm_span is not None \
+                and not ctx.broke("swarm", *SWARM_PARAMS):  # a key lost: its default misleads
             _check_formation(ctx, stmt, formation, parameters)
-    if not ctx.statements(sx.FormationStmt):
+            if grid is not None:
+                _check_extent(ctx, stmt, formation, parameters.params.radius, grid.cell_size)
+    if not ctx.statements(sx.FormationStmt) and not ctx.broke("formation"):
         ctx.report(error("E101", "the mission declares no formation", Span.point(ctx.file, 1, 1),
                          suggestion="add e.g. 'formation line = (-0.35, 0) (0, 0) (0.35, 0)'"))
     return found
@@ -154,6 +166,22 @@ def _check_formation(ctx: Context, stmt: sx.FormationStmt, f: Formation,
     _check_separation(ctx, stmt, f, swarm, parameters.span_of("swarm", "separation"),
                       swarm_span)
     _check_centred(ctx, stmt, f)
+
+
+def _check_extent(ctx: Context, stmt: sx.FormationStmt, f: Formation, radius: float,
+                  cell_size: float) -> None:
+    """E410 if a robot's disc reaches farther than MAX_FORMATION_EXTENT cells from the centroid
+    (along x or y: the abstraction covers the formation's bounding box with cells)."""
+    reach = [max(abs(x), abs(y)) + radius for x, y in f.offsets]
+    far = max(range(len(reach)), key=reach.__getitem__)
+    if reach[far] <= MAX_FORMATION_EXTENT * cell_size:
+        return
+    ctx.report(error(
+        "E410", f"in formation '{f.name}' robot {far + 1} reaches {_g(reach[far])} m from the "
+                f"centroid (offset plus radius), more than {MAX_FORMATION_EXTENT} cells of "
+                f"{_g(cell_size)} m", stmt.offsets[far].span,
+        suggestion="offsets are in metres, relative to the centroid: use larger cells or a "
+                   "tighter formation"))
 
 
 def _check_separation(ctx: Context, stmt: sx.FormationStmt, f: Formation, swarm: QpParams,
@@ -220,6 +248,8 @@ def start(ctx: Context, grid: Grid | None, regions: Regions, formations: Mapping
     """The start: free cells, a formation, and no `only` rule forbidding it there."""
     stmt = ctx.single(sx.StartStmt, "start")
     if stmt is None:
+        if ctx.broke("start"):
+            return None
         ctx.report(error("E101", "the mission has no 'start' statement",
                          Span.point(ctx.file, 1, 1),
                          suggestion="add e.g. 'start home vertical' or 'start (0,0) line'"))
@@ -260,10 +290,13 @@ def _start_cells(ctx: Context, grid: Grid | None, regions: Regions,
                 ctx.report(error("E503", f"start region '{where.text}' has no cells",
                                  where.span))
             return None
-    if grid is not None:
-        blocked = [c for c in cells if c in grid.obstacles]
-        if blocked:
-            ctx.report(error("E501", f"start cell {blocked[0]} is an obstacle", where.span,
-                             suggestion="start on a free cell"))
-            return None
-    return cells
+    if grid is None:
+        return cells
+    free = [c for c in cells if c not in grid.obstacles]
+    if not free:
+        what = (f"start cell {cells[0]} is an obstacle" if isinstance(where, sx.CellRef) else
+                f"every cell of start region '{where.text}' is an obstacle")
+        ctx.report(error("E501", what, where.span, suggestion="start on a free cell"))
+        return None
+    # A region is true only in its free cells (docs/language.md), so the swarm starts there.
+    return free
