@@ -193,3 +193,9 @@ def test_check_warns_when_the_swarm_can_force_a_broken_assumption(
     assert "warning[W711]" in err and "these 2 assumptions" in err
     assert main(["check", "specs/paper_case.swarm"]) == 0
     assert "W711" not in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("steps", ["0", "-3", "2.5", "nan", "100001"])
+def test_play_steps_are_checked(capsys: pytest.CaptureFixture[str], steps: str) -> None:
+    assert main(["play", "specs/paper_case.swarm", "--steps", steps]) == 2
+    assert "argument --steps" in capsys.readouterr().err

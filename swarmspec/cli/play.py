@@ -15,9 +15,10 @@ from collections.abc import Iterator
 from typing import TextIO
 
 from swarmspec import pipeline
-from swarmspec.cli.common import EXIT_OK, add_command, load
+from swarmspec.cli.common import EXIT_OK, add_command, in_range, load
 from swarmspec.cli.explain import inputs_text, position_text
 from swarmspec.cli.output import Output, envelope
+from swarmspec.controller.params import Param
 from swarmspec.mission import Mission
 
 EXAMPLES = """\
@@ -29,6 +30,8 @@ examples:
 
 MAX_MAP_COLUMNS = 40
 """Wider maps are not drawn (the state is still named)."""
+STEPS = Param(None, "turns", kind="integer", minimum=1, maximum=100_000)
+"""`--steps`, checked like the other commands' arguments (argparse, exit code 2)."""
 MAX_LISTED = 32
 """Input valuations listed per turn; beyond, type them as NAME=VALUE ..."""
 
@@ -38,7 +41,7 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
                                  "winning strategy (unrealizable), or set the inputs against "
                                  "the strategy (realizable)", run, EXAMPLES)
     p.add_argument("file", metavar="FILE", help="a .swarm file")
-    p.add_argument("--steps", type=int, default=200, metavar="N",
+    p.add_argument("--steps", type=in_range(STEPS), default=200, metavar="N",
                    help="stop after N turns (default 200)")
 
 
@@ -79,9 +82,9 @@ def run(args: argparse.Namespace, out: Output) -> int:
     lines = iter(sys.stdin.readline, "")
     if explained.result.realizable:
         assert explained.result.strategy is not None
-        _play_inputs(mission, explained.result.strategy, lines, args.steps, sys.stdout)
+        _play_inputs(mission, explained.result.strategy, lines, int(args.steps), sys.stdout)
     elif explained.diagnosis is not None and explained.diagnosis.counter is not None:
-        _play_moves(mission, explained.diagnosis, lines, args.steps, sys.stdout)
+        _play_moves(mission, explained.diagnosis, lines, int(args.steps), sys.stdout)
     else:
         why = explained.diagnosis.reason.line if explained.diagnosis else "unrealizable"
         print(f"{checked.source.name}: {why}: there is no game to play")
