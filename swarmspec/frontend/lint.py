@@ -106,9 +106,29 @@ def _lookup(env: dict[tuple[bool, str], bool]) -> Callable[[fm.Atom | fm.Compare
     return leaf
 
 
-def _valid(f: fm.Formula, fixed: dict[tuple[bool, str], bool]) -> bool | None:
+MAX_START_CELLS = 64
+"""W707 asks whether the start meets every liveness guarantee only for starts this small."""
+
+
+class Budget:
+    """Truth-table rows a check may still evaluate: the pairwise checks (W707, W708) stay
+    within a second or two on a hostile file of thousands of clauses or regions."""
+
+    def __init__(self, rows: int = 200_000) -> None:
+        self.rows = rows
+
+    def spend(self, rows: int) -> bool:
+        self.rows -= rows
+        return self.rows >= 0
+
+
+def _valid(f: fm.Formula, fixed: dict[tuple[bool, str], bool],
+           budget: Budget | None = None) -> bool | None:
+    """Whether `f` holds under every assignment extending `fixed`; None when there are too
+    many atoms to enumerate or the budget is spent."""
     keys = sorted({_key(p, leaf) for p, leaf in _leaves(f)} - set(fixed))
-    if len(keys) > MAX_TRUTH_TABLE_ATOMS:
+    if len(keys) > MAX_TRUTH_TABLE_ATOMS or (budget is not None
+                                              and not budget.spend(2 ** len(keys))):
         return None
     for values in itertools.product((False, True), repeat=len(keys)):
         if not fm.evaluate(f, _lookup({**fixed, **dict(zip(keys, values, strict=True))})):
@@ -197,13 +217,15 @@ def _label_patterns(mission: Mission) -> dict[frozenset[str], tuple[int, int]]:
     return dict(sorted(patterns.items(), key=lambda item: item[1]))
 
 
-def _falsified_at(mission: Mission, body: fm.Formula) -> tuple[tuple[int, int], str] | None:
+def _falsified_at(mission: Mission, body: fm.Formula, budget: Budget
+                  ) -> tuple[tuple[int, int], str] | None:
     """A state (free cell, formation) at which no inputs, current or next, make `body`
     true: there the swarm alone breaks it (inputs treated as independent, so this errs
     towards not reporting)."""
     for cell in _label_patterns(mission).values():
         for formation in mission.formation_names:
-            if _valid(fm.Not(body, body.span), _state_values(mission, cell, formation)):
+            if _valid(fm.Not(body, body.span), _state_values(mission, cell, formation),
+                      budget):
                 return cell, formation
     return None
 
@@ -211,11 +233,12 @@ def _falsified_at(mission: Mission, body: fm.Formula) -> tuple[tuple[int, int], 
 def assumptions_about_the_swarm(tree: sx.File, mission: Mission) -> Iterator[Diagnostic]:
     """Assumptions that the swarm's own state can make false (the strategy may then 'win'
     by breaking them rather than by meeting the guarantees)."""
+    budget = Budget()
     for clause in mission.assumptions:
         if clause.kind is ClauseKind.INIT or not any(
                 _system_key(a) for _, a in _leaves(clause.body)):
             continue
-        found = _falsified_at(mission, clause.body)
+        found = _falsified_at(mission, clause.body, budget)
         if found is None:
             continue
         (c, r), formation = found
@@ -235,10 +258,11 @@ def implied_liveness(tree: sx.File, mission: Mission) -> Iterator[Diagnostic]:
     for ever when every liveness guarantee does (the swarm then never needs to move)."""
     live = [c for c in mission.guarantees if c.kind is ClauseKind.LIVENESS]
     implied = set()
+    budget = Budget()
     for clause in live:
         for a in mission.assumptions:
             if a.kind is ClauseKind.LIVENESS and _valid(
-                    fm.Implies(a.body, clause.body, clause.span), {}):
+                    fm.Implies(a.body, clause.body, clause.span), {}, budget):
                 yield warning("W707", "this liveness guarantee is already met whenever the "
                                       f"assumption on line {a.span.line} holds: it asks nothing "
                                       "of the swarm", clause.span,
@@ -247,11 +271,11 @@ def implied_liveness(tree: sx.File, mission: Mission) -> Iterator[Diagnostic]:
                 implied.add(clause.span)
                 break
     start = mission.start
-    parked = [c for c in live if all(_valid(c.body, _state_values(mission, cell,
-                                                                  start.formation))
-                                     for cell in start.cells)]
-    if live and len(parked) == len(live):
-        for clause in (c for c in parked if c.span not in implied):
+    if not live or len(start.cells) > MAX_START_CELLS:
+        return
+    values = [_state_values(mission, cell, start.formation) for cell in start.cells]
+    if all(_valid(c.body, v, budget) for c in live for v in values):
+        for clause in (c for c in live if c.span not in implied):
             yield warning("W707", "this liveness guarantee holds at the start whatever the "
                                   "inputs, like every other: the swarm meets the mission by "
                                   "never moving", clause.span,

@@ -27,6 +27,9 @@ from swarmspec.synthesis.reasons import assumption_core, start_has_play
 
 LIMIT = 200_000
 """The largest DFTS (states) the checks run on: 0.3 s on the 256 x 256 benchmark map."""
+MAX_MINIMIZED = 64
+"""Up to this many assumptions the message names a minimal set (one game per assumption);
+beyond, all of them."""
 
 
 def run(mission: Mission, dfts: Dfts) -> list[Diagnostic]:
@@ -39,14 +42,16 @@ def run(mission: Mission, dfts: Dfts) -> list[Diagnostic]:
     safety = [i for i, g in enumerate(mission.guarantees) if g.kind is ClauseKind.SAFETY]
     clauses = formulas(space, [])  # the environment's question alone: the swarm may move
     game = Game(mission, dfts, space, rel, valid & clauses.input_types, clauses)  # anyhow
+    every = list(range(len(mission.assumptions)))
+    small = len(every) <= MAX_MINIMIZED
     for start in starts:
         if not start_has_play(game, start):
-            return [_cannot_keep(mission, assumption_core(space, dfts, rel, valid, [], start),
-                                 start)]
+            core = assumption_core(space, dfts, rel, valid, [], start) if small else every
+            return [_cannot_keep(mission, core, start)]
     for start in starts:
         if _forced(space, dfts, rel, valid, safety, None, start):
-            return [_not_separated(mission, _forcing_core(space, dfts, rel, valid, safety,
-                                                          start), start)]
+            core = _forcing_core(space, dfts, rel, valid, safety, start) if small else every
+            return [_not_separated(mission, core, start)]
     return []
 
 
