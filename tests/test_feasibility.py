@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+import feasibility_record
 import numpy as np
 import pytest
 from missions import random_mission_text, random_missions
@@ -278,3 +279,21 @@ guarantee always eventually (b & far)
     assert checked.ok, checked.diagnostics
     result = pipeline.synthesize(checked)
     assert result.realizable
+
+
+GOLDEN = ROOT / "tests" / "golden" / "feasibility"
+
+
+@pytest.mark.parametrize("name,text", feasibility_record.missions(),
+                         ids=[name for name, _ in feasibility_record.missions()])
+def test_the_stage_decides_as_before_it_was_made_faster(name: str, text: str,
+                                                       update_goldens: bool) -> None:
+    """The moves dropped (before and after synthesis), the start each failed from and why,
+    and the verdict, as recorded in tests/golden/feasibility/ before the stage's caches."""
+    path = GOLDEN / f"{name.removesuffix('.swarm')}.json"
+    got = feasibility_record.dump(feasibility_record.record(text, name))
+    if update_goldens or not path.exists():
+        path.write_text(got, "utf-8")
+    assert got == path.read_text("utf-8"), \
+        f"{name}: the feasibility stage decides differently: review the diff, then run " \
+        "pytest --update-goldens"
