@@ -297,3 +297,28 @@ def test_the_stage_decides_as_before_it_was_made_faster(name: str, text: str,
     assert got == path.read_text("utf-8"), \
         f"{name}: the feasibility stage decides differently: review the diff, then run " \
         "pytest --update-goldens"
+
+
+def test_the_stage_uses_scipys_assignment_without_importing_scipy_optimize() -> None:
+    """The benchmark's switches need linear_sum_assignment (symmetric formations tie at the
+    nearest slots); the stage loads it alone, and it is scipy.optimize's very function."""
+    import subprocess
+    import sys
+
+    script = (
+        "import sys\n"
+        "from swarmspec import pipeline\n"
+        "from swarmspec.abstraction import feasibility\n"
+        "from swarmspec.controller import runtime\n"
+        f"checked = pipeline.lint_file({str(ROOT / 'specs' / 'warehouse.swarm')!r})\n"
+        "calls = []\n"
+        "solve = runtime._linear_sum_assignment()\n"
+        "runtime._linear_sum_assignment = lambda: lambda c: calls.append(1) or solve(c)\n"
+        "feasibility.abstract(checked.mission, checked.dfts)\n"
+        "assert calls, 'no switch needed an assignment'\n"
+        "assert 'scipy.optimize' not in sys.modules, 'scipy.optimize imported'\n"
+        "import scipy.optimize\n"
+        "assert solve is scipy.optimize.linear_sum_assignment\n")
+    run = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                         timeout=120)
+    assert run.returncode == 0, run.stderr

@@ -116,6 +116,7 @@ class Feasibility:
         self.mission = mission
         self.checker = MoveChecker(mission)
         self._starts: dict[tuple[object, ...], list[Start]] = {}
+        self._failures: dict[tuple[object, ...], Failure | None] = {}
 
     def failure(self, a: State, b: State, old: Box | None) -> Failure | None:
         """The first worst-case start the move a -> b fails from, or None. `old`: the box in
@@ -124,8 +125,24 @@ class Feasibility:
         key = (a[1], b[1], direction)
         if key not in self._starts:
             self._starts[key] = worst_starts(self.mission, a, b)
+        starts = self._starts[key]
         new = self.checker.box(a, b)
-        for start in self._starts[key]:
+        # Every outcome below is remembered by the move's kind, the start and the boxes
+        # relative to the cell (`MoveChecker.outcome`); what else decides the loop is which
+        # starts lie inside which box. Moves equal in all of that fail from the same start.
+        within = self.checker.inside_each(a, starts, new)
+        if old is not None:
+            within += self.checker.inside_each(a, starts, old)
+        boxes = self.checker.relative(a, new if old is None else old, new)
+        memo = (*key, old is None, *boxes, within)
+        if memo not in self._failures:
+            self._failures[memo] = self._first_failure(a, b, old, starts, direction)
+        return self._failures[memo]
+
+    def _first_failure(self, a: State, b: State, old: Box | None, starts: list[Start],
+                       direction: tuple[float, float] | None) -> Failure | None:
+        new = self.checker.box(a, b)
+        for start in starts:
             if old is not None and self.checker.inside(a, start, new):
                 continue  # the hand-over is immediate: decided before synthesis
             outcome = self.checker.outcome(a, b, start, old)

@@ -172,6 +172,21 @@ class MoveChecker:
         """`start` at `a` has every robot inside `box`."""
         return inside(self.start_positions(a, start), box)
 
+    def inside_each(self, a: State, starts: list[Start], box: Box) -> bytes:
+        """Per start (as one byte each): `inside(a, start, box)`, for many starts at once."""
+        bent = self._bent[a[1]]
+        centre = self.mission.grid.center(a[0])
+        x = np.stack([bent[s.deformation] + (centre[0] + s.offset[0], centre[1] + s.offset[1])
+                      for s in starts])
+        within: np.ndarray = np.all((x[..., 0] >= box[0]) & (x[..., 1] >= box[1])
+                                    & (x[..., 0] <= box[2]) & (x[..., 1] <= box[3]), axis=1)
+        return bytes(within.tobytes())
+
+    def relative(self, a: State, old: Box, new: Box) -> tuple[float, ...]:
+        """The boxes `old` and `new` relative to the centre of a's cell, as outcomes are
+        remembered."""
+        return _relative(self.mission.grid.center(a[0]), old, new)
+
     def start_positions(self, a: State, start: Start) -> np.ndarray:
         """Absolute robot positions of `start` at the source state `a`."""
         centre = self.mission.grid.center(a[0])

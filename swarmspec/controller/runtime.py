@@ -8,7 +8,10 @@ generated module; `tests/test_codegen.py` checks that the embedded text is
 identical to this file.
 """
 
-from collections.abc import Mapping
+import sys
+from collections.abc import Callable, Mapping
+from functools import cache
+from pathlib import Path
 
 import numpy as np
 
@@ -105,15 +108,44 @@ def slot_assignment(x: np.ndarray, offsets: np.ndarray, keep: tuple[int, ...]) -
     kept = float(cost[np.arange(len(keep)), list(keep)].sum())
     if kept <= float(cost.min(axis=1).sum()):  # every robot already at its nearest slot
         return keep
-    # imported here: scipy.optimize takes a third of a second to import, and a controller
-    # that never switches formation never needs it
-    from scipy.optimize import linear_sum_assignment
-
-    robots, chosen = linear_sum_assignment(cost)
+    robots, chosen = _linear_sum_assignment()(cost)
     best = float(cost[robots, chosen].sum())
     if kept <= best + 1e-12 * (1.0 + best):
         return keep
     return tuple(int(c) for c in chosen[np.argsort(robots)])
+
+
+@cache
+def _linear_sum_assignment() -> Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]:
+    """scipy's linear_sum_assignment, loaded when an assignment first needs it and as cheaply
+    as it can be: `import scipy.optimize` imports all of scipy.optimize and scipy.linalg
+    (half a second or more), while the function is the one name of the extension module
+    scipy.optimize._lsap (numpy's C API, nothing else), loaded here on its own. Where scipy
+    is laid out otherwise, the ordinary import."""
+    if "scipy.optimize" not in sys.modules:
+        import importlib.machinery
+        import importlib.util
+
+        import scipy
+
+        name = "scipy.optimize._lsap"
+        folder = Path(scipy.__file__).parent / "optimize"
+        for suffix in importlib.machinery.EXTENSION_SUFFIXES:
+            path = folder / f"_lsap{suffix}"
+            if path.is_file():
+                loader = importlib.machinery.ExtensionFileLoader(name, str(path))
+                spec = importlib.util.spec_from_file_location(name, path, loader=loader)
+                if spec is None:
+                    break
+                module = importlib.util.module_from_spec(spec)
+                loader.exec_module(module)
+                found = getattr(module, "linear_sum_assignment", None)
+                if callable(found):
+                    return found  # type: ignore[no-any-return]
+                break
+    from scipy.optimize import linear_sum_assignment
+
+    return linear_sum_assignment  # type: ignore[no-any-return]
 
 
 def inside(x: np.ndarray, box: Box | None) -> bool:
