@@ -25,7 +25,8 @@ seconds) next to swarmspec's.
 
     python benchmarks/synthesis.py --sizes 16 32 64 128 256 --tulip-sizes 16 \\
         --slugs /work/ext/slugs/src/slugs
-    python benchmarks/synthesis.py --sizes 1024 --repeat 1 --no-inputs   # the big row
+    python benchmarks/synthesis.py --sizes 512 1024 --repeat 1 --no-inputs --tulip-sizes \\
+        --output benchmarks/results/synthesis_large.json   # the big rows
 
 Prints tables and writes benchmarks/results/synthesis.json.
 """
@@ -216,7 +217,9 @@ def time_swarmspec(path: Path, timeout: float) -> dict[str, Any]:
         return {"status": "timeout", "seconds": timeout}
     try:
         report = json.loads([ln for ln in run["stdout"].splitlines() if '"realizable"' in ln][-1])
-    except (json.JSONDecodeError, IndexError):
+        report = report.get("result") or report  # the JSON envelope of every command
+        report["realizable"]
+    except (json.JSONDecodeError, IndexError, KeyError, AttributeError):
         return {"status": "error", "seconds": run["seconds"], "stderr": run["stderr"][-2000:]}
     return {"status": "ok", "seconds": run["seconds"], "cpu_seconds": run["cpu_seconds"],
             "memory_mb": run["memory_mb"],
@@ -309,6 +312,7 @@ def time_explicit(path: Path, timeout: float) -> dict[str, Any]:
     if not lines:
         return {"status": "error", "seconds": run["seconds"], "stderr": run["stderr"][-1000:]}
     report = json.loads(lines[-1])
+    report = report.get("result") or report
     return {"status": "ok", "seconds": run["seconds"], "memory_mb": run["memory_mb"],
             "realizable": report["realizable"]}
 
@@ -340,14 +344,41 @@ def _ratio(a: dict[str, Any] | None, b: dict[str, Any] | None) -> str:
     return f"{wall:.1f}x ({cpu:.1f}x)"
 
 
+GAME_STAGES = ("bdd game", "fixpoint", "strategy")
+"""The stages of `check` that do what slugs does with its input: from the game (the
+QP-pruned DFTS and the clauses) to a strategy."""
+
+
+def game_to_strategy(run: dict[str, Any]) -> float | None:
+    """Seconds swarmspec's `check` spent from the game to the strategy (its `--format json`
+    stage times), the work slugs does; None when a stage is missing."""
+    stages = run.get("stages") or {}
+    if run.get("status") != "ok" or any(k not in stages for k in GAME_STAGES):
+        return None
+    return round(sum(float(stages[k]) for k in GAME_STAGES), 4)
+
+
+def _game_ratio(slugs: dict[str, Any] | None, swarmspec: dict[str, Any]) -> str:
+    """How many times longer slugs (its process, start to strategy) took than swarmspec's
+    game-to-strategy stages."""
+    game = game_to_strategy(swarmspec)
+    if not slugs or slugs.get("status") != "ok" or not game:
+        return "-"
+    return f"{float(slugs['seconds']) / game:.1f}x"
+
+
 def grid_rows(args: argparse.Namespace, tmp: Path) -> list[dict[str, Any]]:
     rows = []
-    print("wall seconds (CPU seconds in parentheses); ratios > 1: swarmspec is faster",
-          flush=True)
-    print("| N x N x 3 | states | swarmspec [s] | fixpoint [s] | memory [MB] | nodes "
-          "| slugs [s] | slugs memory [MB] | slugs / swarmspec | TuLiP [s] "
+    print("wall seconds (CPU seconds in parentheses); ratios > 1: swarmspec is faster; "
+          "'game to strategy': swarmspec's bdd game + fixpoint + strategy stages, the work "
+          "slugs does (end to end adds Python start-up, the front end, the DFTS and the QP "
+          "feasibility stage, which slugs does not do)", flush=True)
+    print("| N x N x 3 | states | swarmspec end to end [s] | qp feasibility [s] "
+          "| game to strategy [s] | fixpoint [s] | memory [MB] | nodes "
+          "| slugs [s] | slugs memory [MB] | slugs / swarmspec end to end "
+          "| slugs / swarmspec game to strategy | TuLiP [s] "
           "| TuLiP / swarmspec | verdicts |", flush=True)
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|", flush=True)
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|", flush=True)
     for n in args.sizes:
         path = tmp / f"bench_{n}.swarm"
         path.write_text(generate(n, args.seed))
@@ -366,10 +397,14 @@ def grid_rows(args: argparse.Namespace, tmp: Path) -> list[dict[str, Any]]:
         s, sl, tu = row["swarmspec"], row.get("slugs"), row.get("tulip")
         verdicts = "/".join(str(r.get("realizable"))[0] for r in (s, sl, tu) if r)
         stages = s.get("stages", {})
-        print(f"| {n} | {s.get('states', '-')} | {_s(s)} | {stages.get('fixpoint', '-')} "
+        game = game_to_strategy(s)
+        s["game_to_strategy_seconds"] = game
+        print(f"| {n} | {s.get('states', '-')} | {_s(s)} "
+              f"| {stages.get('qp feasibility', '-')} | {'-' if game is None else game} "
+              f"| {stages.get('fixpoint', '-')} "
               f"| {s.get('memory_mb', '-')} | {s.get('strategy_nodes', '-')} | {_s(sl)} "
-              f"| {(sl or {}).get('memory_mb', '-')} | {_ratio(sl, s)} | {_s(tu)} "
-              f"| {_ratio(tu, s)} | {verdicts} |", flush=True)
+              f"| {(sl or {}).get('memory_mb', '-')} | {_ratio(sl, s)} | {_game_ratio(sl, s)} "
+              f"| {_s(tu)} | {_ratio(tu, s)} | {verdicts} |", flush=True)
     return rows
 
 
