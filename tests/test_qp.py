@@ -457,7 +457,8 @@ def test_controller_files_are_self_contained(name: str) -> None:
     text = (QP_FILE.parent / name).read_text("utf-8")
     tree = ast.parse(text)
     allowed = {"casadi", "numpy", "scipy", "contextlib", "math", "os", "sys", "collections",
-               "dataclasses", "typing", "functools", "itertools", "enum"}
+               "dataclasses", "typing", "functools", "itertools", "enum",
+               "importlib"}
     for node in ast.walk(tree):
         if isinstance(node, ast.Import):
             assert all(a.name.split(".")[0] in allowed for a in node.names)

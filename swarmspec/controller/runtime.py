@@ -8,10 +8,10 @@ generated module; `tests/test_codegen.py` checks that the embedded text is
 identical to this file.
 """
 
+import os
 import sys
 from collections.abc import Callable, Mapping
 from functools import cache
-from pathlib import Path
 
 import numpy as np
 
@@ -129,11 +129,11 @@ def _linear_sum_assignment() -> Callable[[np.ndarray], tuple[np.ndarray, np.ndar
         import scipy
 
         name = "scipy.optimize._lsap"
-        folder = Path(scipy.__file__).parent / "optimize"
+        folder = os.path.join(os.path.dirname(scipy.__file__), "optimize")
         for suffix in importlib.machinery.EXTENSION_SUFFIXES:
-            path = folder / f"_lsap{suffix}"
-            if path.is_file():
-                loader = importlib.machinery.ExtensionFileLoader(name, str(path))
+            path = os.path.join(folder, f"_lsap{suffix}")
+            if os.path.isfile(path):
+                loader = importlib.machinery.ExtensionFileLoader(name, path)
                 spec = importlib.util.spec_from_file_location(name, path, loader=loader)
                 if spec is None:
                     break

@@ -25,7 +25,6 @@ import sys
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field, fields
 from functools import cache
-from pathlib import Path
 from typing import Any, NamedTuple
 
 import casadi as ca
@@ -1366,11 +1365,11 @@ def _linear_sum_assignment() -> Callable[[np.ndarray], tuple[np.ndarray, np.ndar
         import scipy
 
         name = "scipy.optimize._lsap"
-        folder = Path(scipy.__file__).parent / "optimize"
+        folder = os.path.join(os.path.dirname(scipy.__file__), "optimize")
         for suffix in importlib.machinery.EXTENSION_SUFFIXES:
-            path = folder / f"_lsap{suffix}"
-            if path.is_file():
-                loader = importlib.machinery.ExtensionFileLoader(name, str(path))
+            path = os.path.join(folder, f"_lsap{suffix}")
+            if os.path.isfile(path):
+                loader = importlib.machinery.ExtensionFileLoader(name, path)
                 spec = importlib.util.spec_from_file_location(name, path, loader=loader)
                 if spec is None:
                     break
