@@ -172,10 +172,19 @@ def _by_surroundings(mission: Mission, d: Dfts, kind: str, f: int, k: int, cs: n
         blocked[c + pad, r + pad] = True
     window = np.stack([blocked[cs + dc + pad, rs + dr + pad] for dc in dcs for dr in drs],
                       axis=1)
-    keys = np.packbits(window, axis=1)
-    _, first, inverse = np.unique(keys, axis=0, return_index=True, return_inverse=True)
+    if window.shape[1] <= 62:
+        # one integer per move, first cell the most significant bit: the groups come in
+        # the order of the windows' bit strings, as np.unique(axis=0) orders packed rows
+        weights = np.left_shift(1, np.arange(window.shape[1] - 1, -1, -1, dtype=np.int64))
+        _, first, inverse = np.unique(window.astype(np.int64) @ weights, return_index=True,
+                                      return_inverse=True)
+    else:
+        _, first, inverse = np.unique(np.packbits(window, axis=1), axis=0, return_index=True,
+                                      return_inverse=True)
     inverse = inverse.ravel()
-    return [(int(i), np.flatnonzero(inverse == g)) for g, i in enumerate(first)]
+    members = np.split(np.argsort(inverse, kind="stable"),
+                       np.cumsum(np.bincount(inverse, minlength=len(first)))[:-1])
+    return [(int(i), same) for i, same in zip(first, members, strict=True)]
 
 
 def prune(mission: Mission, d: Dfts, feasibility: Feasibility | None = None

@@ -161,6 +161,10 @@ class MoveChecker:
                       for f in mission.formations}
         self._traces: dict[tuple[object, ...], Trace] = {}
         self._boxed: dict[tuple[object, ...], Outcome] = {}
+        self._start_arrays: dict[tuple[str, int], tuple[list[Start], np.ndarray,
+                                                        np.ndarray]] = {}
+        """Per formation and list of starts (kept alive here, so its id stays its own):
+        the starts' shapes (S, r, 2) and centroid offsets (S, 2)."""
         # the shortcut is exact only where box rows have a fixed rate
         self.shortcut = self.params.clf == "split"
 
@@ -174,10 +178,14 @@ class MoveChecker:
 
     def inside_each(self, a: State, starts: list[Start], box: Box) -> bytes:
         """Per start (as one byte each): `inside(a, start, box)`, for many starts at once."""
-        bent = self._bent[a[1]]
-        centre = self.mission.grid.center(a[0])
-        x = np.stack([bent[s.deformation] + (centre[0] + s.offset[0], centre[1] + s.offset[1])
-                      for s in starts])
+        key = (a[1], id(starts))
+        if key not in self._start_arrays:
+            bent = self._bent[a[1]]
+            self._start_arrays[key] = (starts, np.stack([bent[s.deformation] for s in starts]),
+                                       np.array([s.offset for s in starts], dtype=float))
+        _, shapes, offsets = self._start_arrays[key]
+        # the same sums as start_positions: offsets + (centre + offset), per start
+        x = shapes + (np.asarray(self.mission.grid.center(a[0])) + offsets)[:, None, :]
         within: np.ndarray = np.all((x[..., 0] >= box[0]) & (x[..., 1] >= box[1])
                                     & (x[..., 0] <= box[2]) & (x[..., 1] <= box[3]), axis=1)
         return bytes(within.tobytes())
