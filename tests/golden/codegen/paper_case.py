@@ -1543,6 +1543,11 @@ class SwarmController:
         x = given.astype(float)
         if not np.isfinite(x).all():
             raise ValueError("positions must be finite numbers")
+        with np.errstate(over="ignore"):
+            total = x.sum(axis=0)
+        if not np.isfinite(total).all():  # e.g. 9e307: finite, but not their centroid
+            raise ValueError("positions must be metres within the workspace; their centroid "
+                             "overflows")
         return x
 
     def _check_placement(self, x: np.ndarray) -> None:
