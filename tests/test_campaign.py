@@ -328,6 +328,8 @@ def test_campaign_command_end_to_end(tmp_path: Path, repo_root: Path,
         ("paper_case", "nominal"), ("paper_case", "noise=0.02"),
         ("corridor", "nominal"), ("corridor", "noise=0.02")]
     assert all(g["runs"] == 2 for g in summary)
+    # the share of control steps under the fixed-time certificate, from each run's QP modes
+    assert all(0 < g["certified_share"] <= 1 for g in summary)
 
 
 def test_campaign_command_refuses_bad_options(repo_root: Path,

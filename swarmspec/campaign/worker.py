@@ -31,10 +31,6 @@ RESULT_VERSION = 1
 UNREPEATABLE = ("wall_s", "cpu_s", "worker")
 """The fields of a line that depend on where and when the run executed, not on its seed."""
 
-CERTIFIED_FIELDS = ("certified_solves", "qp_certified")
-"""Where a run may count the QP solves that kept the fixed-time certificate (issues 10/11
-add it to the record); until it exists the line says null."""
-
 
 _modules: dict[str, ModuleType] = {}
 _folder: list[Path] = []
@@ -88,11 +84,9 @@ def _move_times(run: Run) -> list[float]:
 
 
 def _certified(run: Run) -> int | None:
-    for name in CERTIFIED_FIELDS:
-        value = getattr(run, name, None)
-        if value is not None:
-            return int(value)
-    return None
+    """Control steps solved under the fixed-time certificate (None: the record has no modes)."""
+    counts = run.qp_mode_counts()
+    return None if counts is None else counts["certified"]
 
 
 def measure(mission: Mission, run: Run) -> dict[str, Any]:
