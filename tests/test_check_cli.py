@@ -170,3 +170,16 @@ def test_explicit_back_end_refuses_a_game_it_would_have_to_list(capsys):
     err = capsys.readouterr().err
     assert ("error: the explicit back end cannot run: the explicit game would have "
             "46,137,344 states x valuations^2, more than 20,000,000") in err
+
+
+@pytest.mark.parametrize("name", ["slow_robots_need_963_s", "settle_time_beyond_its_range"])
+def test_fuzzed_missions_whose_fix_is_beyond_the_search(name: str,
+                                                        capsys: pytest.CaptureFixture[str]
+                                                        ) -> None:
+    """Found by benchmarks/fuzz.py: the settle-time explanation bisected up to 963 s of
+    simulated moves (check took 96 s), or to a settle_time above its 3,600 s maximum, whose
+    QpParams refused it (a ValueError traceback out of check)."""
+    path = Path(__file__).parent / "fuzz_found" / f"{name}.swarm"
+    assert main(["check", str(path)]) == 1
+    out = capsys.readouterr().out
+    assert "too slow" in out and "even settle_time 120 s, the longest tried, is not enough" in out

@@ -8,6 +8,7 @@ reason among the dropped moves, with the settle_time or max_speed that would kee
 
 from __future__ import annotations
 
+import math
 from collections import Counter
 from collections.abc import Iterable
 from dataclasses import dataclass
@@ -15,7 +16,7 @@ from dataclasses import dataclass
 from swarmspec.abstraction.dfts import Dfts
 from swarmspec.abstraction.explain import why_missing, why_missing_edge
 from swarmspec.abstraction.feasibility import Abstraction, Edge, Failure
-from swarmspec.abstraction.timing import needed
+from swarmspec.abstraction.timing import MAX_SEARCHED_SETTLE_TIME, needed
 from swarmspec.mission import Mission
 
 State = tuple[tuple[int, int], str]
@@ -137,16 +138,25 @@ def _slow(mission: Mission, edge: Edge, failure: Failure, count: str) -> tuple[s
     where = f"at {a[0]}" if a[0] == b[0] else f"{a[0]} -> {b[0]}"
     message = (f"{count}: too slow, {what} ({where}, from {failure.start}) "
                f"{timing}")
-    if settle is not None:
+    if settle == math.inf:
+        message += f"; even settle_time {MAX_SEARCHED_SETTLE_TIME:g} s, the longest tried, " \
+                   "is not enough"
+    elif settle is not None:
         message += f"; it needs settle_time >= {settle:.2f} s, the mission sets " \
                    f"{p.settle_time:g} s"
     fixes = []
-    if settle is not None:
+    if settle is not None and settle != math.inf:
         fixes.append(f"set settle_time >= {settle:.2f}")
     if speed is not None:
         fixes.append(f"max_speed >= {speed:.3g}")
-    fix = " or ".join(fixes) or ("neither a longer settle_time nor a higher max_speed lets "
-                                 "it arrive: give the swarm more room")
+    if fixes:
+        fix = " or ".join(fixes)
+    elif settle == math.inf:
+        fix = (f"a settle_time far beyond {MAX_SEARCHED_SETTLE_TIME:g} s, or a max_speed "
+               "that suits the cells")
+    else:
+        fix = ("neither a longer settle_time nor a higher max_speed lets it arrive: give the "
+               "swarm more room")
     return message, fix
 
 

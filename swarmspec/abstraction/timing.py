@@ -26,12 +26,16 @@ from typing import Any
 import numpy as np
 
 from swarmspec.abstraction.moves import MoveChecker, Start, State
-from swarmspec.controller.params import QpParams
+from swarmspec.controller.params import QpParams, param_specs
 from swarmspec.mission import Mission
 
 GRID = 512
 """Distances at which the certificate bound is evaluated along a move."""
 BISECTIONS = 10
+
+MAX_SEARCHED_SETTLE_TIME = 120.0
+"""Longest settle_time the explanation tries: every try simulates the move for that long, at
+the QP's step (a fuzzed mission at 0.0009 m/s needed 963 s, and `check` took 96 s)."""
 
 
 def certificate_time(params: QpParams, distance: float, speed: float | None = None) -> float:
@@ -65,7 +69,8 @@ def _arrives(mission: Mission, a: State, b: State, start: Start, **change: Any) 
 def needed(mission: Mission, a: State, b: State, start: Start, key: str) -> float | None:
     """The smallest settle_time (key "settle_time") or max_speed ("max_speed") with which the
     move a -> b arrives in time from `start`, by bisection between the mission's value and
-    one at which the certificate holds all the way; None if even that is not enough."""
+    one at which the certificate holds all the way (at most the parameter's maximum); None if
+    even that is not enough, inf for a settle_time beyond MAX_SEARCHED_SETTLE_TIME."""
     p = mission.params
     distance = float(np.linalg.norm(np.asarray(start.offset)
                                     + np.subtract(mission.grid.center(a[0]),
@@ -73,10 +78,15 @@ def needed(mission: Mission, a: State, b: State, start: Start, key: str) -> floa
     low = float(getattr(p, key))
     if key == "settle_time":
         high = max(2.0 * low, 1.05 * certificate_time(p, distance))
+        if high > MAX_SEARCHED_SETTLE_TIME:
+            return math.inf
     else:
         high = max(2.0 * low, 1.05 * certificate_time(p, distance, 1.0) / p.settle_time
                    / math.cos(math.pi / p.polygon_sides))
-    if not _arrives(mission, a, b, start, **{key: high}):
+    maximum = param_specs()[key].maximum
+    if maximum is not None and high > maximum:
+        high = maximum  # a value the language refuses is no fix
+    if high <= low or not _arrives(mission, a, b, start, **{key: high}):
         return None
     for _ in range(BISECTIONS):
         mid = 0.5 * (low + high)
