@@ -66,7 +66,7 @@ def run(args: argparse.Namespace) -> int:
     code = simulate.simulate_and_report(mission, result.strategy, env, out,
                                         duration=args.duration, dt=0.01, plot=True, gif=True)
     print(f"\nThe controller module is {module}: copy it to the robot's computer (it needs "
-          "only numpy and casadi) and use\n"
+          "numpy, casadi and scipy) and use\n"
           f"  ctl = {name}.Controller(); ctl.reset(positions, inputs); "
           "u = ctl.step(positions, inputs)")
     print(f"Figures and the recorded run are in {out}/ (run.png, strip.png, abstract.png, "
