@@ -139,8 +139,8 @@ def _slow(mission: Mission, edge: Edge, failure: Failure, count: str) -> tuple[s
     message = (f"{count}: too slow, {what} ({where}, from {failure.start}) "
                f"{timing}")
     if settle == math.inf:
-        message += f"; even settle_time {MAX_SEARCHED_SETTLE_TIME:g} s, the longest tried, " \
-                   "is not enough"
+        tried = max(MAX_SEARCHED_SETTLE_TIME, p.settle_time)
+        message += f"; even settle_time {tried:g} s, the longest tried, is not enough"
     elif settle is not None:
         message += f"; it needs settle_time >= {settle:.2f} s, the mission sets " \
                    f"{p.settle_time:g} s"
@@ -152,8 +152,8 @@ def _slow(mission: Mission, edge: Edge, failure: Failure, count: str) -> tuple[s
     if fixes:
         fix = " or ".join(fixes)
     elif settle == math.inf:
-        fix = (f"a settle_time far beyond {MAX_SEARCHED_SETTLE_TIME:g} s, or a max_speed "
-               "that suits the cells")
+        fix = (f"a settle_time far beyond {max(MAX_SEARCHED_SETTLE_TIME, p.settle_time):g} s, "
+               "or a max_speed that suits the cells")
     else:
         fix = ("neither a longer settle_time nor a higher max_speed lets it arrive: give the "
                "swarm more room")

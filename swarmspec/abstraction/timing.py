@@ -69,25 +69,28 @@ def _arrives(mission: Mission, a: State, b: State, start: Start, **change: Any) 
 def needed(mission: Mission, a: State, b: State, start: Start, key: str) -> float | None:
     """The smallest settle_time (key "settle_time") or max_speed ("max_speed") with which the
     move a -> b arrives in time from `start`, by bisection between the mission's value and
-    one at which the certificate holds all the way (at most the parameter's maximum); None if
-    even that is not enough, inf for a settle_time beyond MAX_SEARCHED_SETTLE_TIME."""
+    one at which the certificate holds all the way, capped at the parameter's maximum (and
+    a settle_time at MAX_SEARCHED_SETTLE_TIME); None if even that is not enough, inf if not
+    even the searched settle_time is."""
     p = mission.params
     distance = float(np.linalg.norm(np.asarray(start.offset)
                                     + np.subtract(mission.grid.center(a[0]),
                                                   mission.grid.center(b[0]))))
     low = float(getattr(p, key))
+    maximum = param_specs()[key].maximum
     if key == "settle_time":
         high = max(2.0 * low, 1.05 * certificate_time(p, distance))
-        if high > MAX_SEARCHED_SETTLE_TIME:
-            return math.inf
+        maximum = min(maximum or math.inf, MAX_SEARCHED_SETTLE_TIME)
     else:
         high = max(2.0 * low, 1.05 * certificate_time(p, distance, 1.0) / p.settle_time
                    / math.cos(math.pi / p.polygon_sides))
-    maximum = param_specs()[key].maximum
+    capped = False
     if maximum is not None and high > maximum:
-        high = maximum  # a value the language refuses is no fix
+        high, capped = maximum, True  # a value the language refuses is no fix; nor is one
+        # the search does not simulate
     if high <= low or not _arrives(mission, a, b, start, **{key: high}):
-        return None
+        # a failure at the search's own cap is "longer than searched", not "never"
+        return math.inf if capped and key == "settle_time" else None
     for _ in range(BISECTIONS):
         mid = 0.5 * (low + high)
         if _arrives(mission, a, b, start, **{key: mid}):
