@@ -129,11 +129,16 @@ def test_realizable_mission_has_no_diagnosis() -> None:
 
 @pytest.mark.parametrize("path", [*SPECS, ROOT / "specs" / "paper_case.swarm",
                                   ROOT / "specs" / "warehouse.swarm"], ids=lambda p: p.stem)
-def test_reachable_is_networkx_descendants(path: Path) -> None:
-    """The sparse breadth-first search of `reach.reachable` against networkx on the DFTS."""
+@pytest.mark.parametrize("search", ["plain", "sparse"])
+def test_reachable_is_networkx_descendants(path: Path, search: str,
+                                           monkeypatch: pytest.MonkeyPatch) -> None:
+    """Both breadth-first searches of `reach.reachable` (plain below SPARSE_SEARCH_STATES,
+    scipy's above) against networkx on the DFTS."""
     import networkx as nx
 
     from swarmspec.abstraction import reach
+
+    monkeypatch.setattr(reach, "SPARSE_SEARCH_STATES", 10**9 if search == "plain" else 0)
 
     checked = pipeline.lint_file(path)
     assert checked.mission is not None and checked.dfts is not None

@@ -250,7 +250,10 @@ def test_moves_grouped_by_their_surroundings_share_one_box() -> None:
         move_box = MoveChecker(mission).box  # the controller's boxes
         for kind, f, k, cells in _Moves.kinds(d):
             cs, rs = np.nonzero(cells)
-            for first, same in _by_surroundings(mission, d, kind, f, k, cs, rs):
+            groups = _by_surroundings(mission, d, kind, f, k, cs, rs)
+            # the signature names the group (the outcome store keys verdicts by it)
+            assert len({around for _, _, around in groups}) == len(groups)
+            for first, same, _ in groups:
                 boxes = set()
                 for i in same:
                     a, b = _Moves.ends(d, kind, f, k, int(cs[i]), int(rs[i]))

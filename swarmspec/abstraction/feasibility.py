@@ -30,8 +30,10 @@ from typing import Any, Protocol, TypeVar
 import numpy as np
 
 from swarmspec.abstraction import dfts as dfts_mod
+from swarmspec.abstraction import moves
 from swarmspec.abstraction.dfts import DIRECTIONS, Dfts
 from swarmspec.abstraction.moves import MoveChecker, Outcome, Start, worst_starts
+from swarmspec.abstraction.outcomes import OutcomeStore, Stored
 from swarmspec.controller.program import NOT_ADMISSIBLE, Box, cells_overlapping, disc_bounds
 from swarmspec.controller.runtime import slot_assignment
 from swarmspec.mission import Mission
@@ -114,18 +116,19 @@ class Feasibility:
 
     def __init__(self, mission: Mission) -> None:
         self.mission = mission
-        self.checker = MoveChecker(mission)
+        self.checker = MoveChecker(mission, OutcomeStore.for_mission(mission))
         self._starts: dict[tuple[object, ...], list[Start]] = {}
         self._failures: dict[tuple[object, ...], Failure | None] = {}
+        """Per kind of move, boxes and which starts lie in them: the first failure."""
+        self._groups: dict[tuple[object, ...], Failure | None] = {}
+        """The same per group of `_by_surroundings`."""
 
     def failure(self, a: State, b: State, old: Box | None) -> Failure | None:
         """The first worst-case start the move a -> b fails from, or None. `old`: the box in
         force at arrival (None: only the starts inside the move's own box)."""
         direction = _direction(a, b)
         key = (a[1], b[1], direction)
-        if key not in self._starts:
-            self._starts[key] = worst_starts(self.mission, a, b)
-        starts = self._starts[key]
+        starts = self.starts(a, b)
         new = self.checker.box(a, b)
         # Every outcome below is remembered by the move's kind, the start and the boxes
         # relative to the cell (`MoveChecker.outcome`); what else decides the loop is which
@@ -134,10 +137,37 @@ class Feasibility:
         if old is not None:
             within += self.checker.inside_each(a, starts, old)
         boxes = self.checker.relative(a, new if old is None else old, new)
-        memo = (*key, old is None, *boxes, within)
+        memo = (*key, old is None, *boxes, within.hex())
         if memo not in self._failures:
-            self._failures[memo] = self._first_failure(a, b, old, starts, direction)
+            known, found = _decoded(self.checker.store.get("failure", memo), starts)
+            if not known:
+                found = self._first_failure(a, b, old, starts, direction)
+                self.checker.store.put("failure", memo, _encoded(found))
+            self._failures[memo] = found
         return self._failures[memo]
+
+    def group_failure(self, a: State, b: State, group: tuple[object, ...]) -> Failure | None:
+        """`failure(a, b, None)` for a move of a group of `_by_surroundings` (its kind and
+        the blocked cells around it, which decide the move's box): remembered by the group,
+        which spares computing the box."""
+        if group not in self._groups:
+            known, found = _decoded(self.checker.store.get("group", group), self.starts(a, b))
+            if not known:
+                found = self.failure(a, b, None)
+                self.checker.store.put("group", group, _encoded(found))
+            self._groups[group] = found
+        return self._groups[group]
+
+    def starts(self, a: State, b: State) -> list[Start]:
+        """`moves.worst_starts` of a -> b, one list per kind of move."""
+        key = (a[1], b[1], _direction(a, b))
+        if key not in self._starts:
+            self._starts[key] = worst_starts(self.mission, a, b)
+        return self._starts[key]
+
+    def save(self) -> None:
+        """Keep the outcomes simulated so far for later runs (`outcomes.OutcomeStore`)."""
+        self.checker.store.save()
 
     def _first_failure(self, a: State, b: State, old: Box | None, starts: list[Start],
                        direction: tuple[float, float] | None) -> Failure | None:
@@ -151,12 +181,39 @@ class Feasibility:
         return None
 
 
+def _encoded(failure: Failure | None) -> Stored:
+    """A verdict as JSON data: [] for "no start fails"."""
+    if failure is None:
+        return []
+    origin = failure.origin or Start((0.0, 0.0), "none")
+    return [failure.start, moves.encoded(failure.outcome), failure.context,
+            list(origin.offset), origin.deformation]
+
+
+def _decoded(stored: Stored | None, starts: list[Start]) -> tuple[bool, Failure | None]:
+    """(known, verdict) from what `_encoded` wrote; not known when nothing (or something
+    damaged, or a start not among `starts`) was stored."""
+    if stored == []:
+        return True, None
+    if not isinstance(stored, list) or len(stored) != 5:
+        return False, None
+    start, outcome, context, offset, deformation = stored
+    found = moves.decoded(outcome)  # type: ignore[arg-type]
+    if found is None or not isinstance(start, str) or not isinstance(context, bool) \
+            or not isinstance(deformation, str) or not isinstance(offset, list) \
+            or len(offset) != 2 or not all(isinstance(v, (int, float)) for v in offset):
+        return False, None
+    origin = Start((float(offset[0]), float(offset[1])), deformation)
+    return origin in starts, Failure(start, found, context, origin)
+
+
 def _by_surroundings(mission: Mission, d: Dfts, kind: str, f: int, k: int, cs: np.ndarray,
-                     rs: np.ndarray) -> list[tuple[int, np.ndarray]]:
+                     rs: np.ndarray) -> list[tuple[int, np.ndarray, str]]:
     """The moves of one kind (at cells cs, rs) grouped by the blocked cells around them:
-    (index of the first, indices of all) per group. `move_box` reads only the cells its
-    grown box overlaps, the same cells relative to the move for every move of a kind, so
-    it is the same box (relative to the cell) for every move of a group."""
+    (index of the first, indices of all, the blocked cells as hex) per group. `move_box`
+    reads only the cells its grown box overlaps, the same cells relative to the move for
+    every move of a kind, so it is the same box (relative to the cell) for every move of a
+    group."""
     grid = mission.grid
     a, b = _Moves.ends(d, kind, f, k, int(cs[0]), int(rs[0]))
     ends = [mission.grid.place(s[0], mission.formation(s[1]).offsets) for s in (a, b)]
@@ -184,7 +241,9 @@ def _by_surroundings(mission: Mission, d: Dfts, kind: str, f: int, k: int, cs: n
     inverse = inverse.ravel()
     members = np.split(np.argsort(inverse, kind="stable"),
                        np.cumsum(np.bincount(inverse, minlength=len(first)))[:-1])
-    return [(int(i), same) for i, same in zip(first, members, strict=True)]
+    signature = np.packbits(window[first], axis=1)
+    return [(int(i), same, bytes(sig).hex())
+            for i, same, sig in zip(first, members, signature, strict=True)]
 
 
 def prune(mission: Mission, d: Dfts, feasibility: Feasibility | None = None
@@ -199,9 +258,9 @@ def prune(mission: Mission, d: Dfts, feasibility: Feasibility | None = None
     for kind, f, k, cells in _Moves.kinds(d):
         kept = np.array(cells)
         cs, rs = np.nonzero(cells)
-        for first, same in _by_surroundings(mission, d, kind, f, k, cs, rs):
+        for first, same, around in _by_surroundings(mission, d, kind, f, k, cs, rs):
             a, b = _Moves.ends(d, kind, f, k, int(cs[first]), int(rs[first]))
-            why = check.failure(a, b, None)
+            why = check.group_failure(a, b, (kind, f, k, around))
             if why is None:
                 continue
             kept[cs[same], rs[same]] = False
@@ -311,9 +370,11 @@ def recovered_switches(mission: Mission, d: Dfts) -> tuple[int, int]:
         if slot_assignment(fixed.checker.refinement.nominal(a), slots, identity) == identity:
             continue
         reshuffled += len(cs)
-        for first, same in _by_surroundings(mission, d, kind, f, g, cs, rs):
+        for first, same, around in _by_surroundings(mission, d, kind, f, g, cs, rs):
             a, b = _Moves.ends(d, kind, f, g, int(cs[first]), int(rs[first]))
-            recovered += len(same) if fixed.failure(a, b, None) is not None else 0
+            failed = fixed.group_failure(a, b, (kind, f, g, around)) is not None
+            recovered += len(same) if failed else 0
+    fixed.save()
     return reshuffled, recovered
 
 
@@ -330,6 +391,7 @@ def abstract(mission: Mission, geometric: Dfts | None = None) -> Abstraction:
     if mission.params.assignment == "optimal":
         reshuffled, recovered = recovered_switches(mission, d)
         pruned = replace(pruned, reshuffled=reshuffled, recovered=recovered)
+    check.save()
     timings["qp feasibility"] = round(time.perf_counter() - t1, 4)
     return Abstraction(geometric, d, pruned, timings, check)
 
@@ -372,6 +434,7 @@ def refine(abstraction: Abstraction, solve: Callable[[Abstraction], Result]
             pruned=Pruned(tuple(order), check.checker.runs, tuple(edges[e] for e in order),
                           rounds, old.reshuffled, old.recovered))
         result = solve(abstraction)
+    check.save()
     return abstraction, result
 
 

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from swarmspec.abstraction.outcomes import OutcomeStore, Stored
 from swarmspec.controller.program import Box
 from swarmspec.controller.runtime import QP_MODES, Refinement, inside, qp_mode
 from swarmspec.mission import Cell, Mission
@@ -39,6 +40,8 @@ MARGIN = 0.999
 """Starts are placed this fraction of the way to the tolerances (inside the accepted set)."""
 STOPPED = 1e-9
 """Speed [m/s] below which a swarm that has not arrived is stuck for good (a feedback law)."""
+CELL = (0, 0)
+"""The source cell every move is simulated at (`MoveChecker.outcome`)."""
 ROW_TOLERANCE = 1e-7
 """Slack allowed when replaying a free-space step against a box's rows [m/s]."""
 
@@ -149,8 +152,9 @@ class MoveChecker:
     """Simulates abstract moves with the controller's `Refinement`; remembers every answer
     (keys relative to the source cell, so equal neighbourhoods share them)."""
 
-    def __init__(self, mission: Mission) -> None:
+    def __init__(self, mission: Mission, store: OutcomeStore | None = None) -> None:
         self.mission = mission
+        self.store = store or OutcomeStore(None)
         self.params = mission.params
         self.limit = LIMIT * self.params.settle_time
         formations = {f.name: np.asarray(f.offsets, dtype=float) for f in mission.formations}
@@ -215,20 +219,34 @@ class MoveChecker:
         key = self._key(a, b, start)
         rel = _relative(self.mission.grid.center(a[0]), old, new)
         boxed_key = (*key, start.deformation, *rel)
-        if boxed_key in self._boxed:
-            return self._boxed[boxed_key]
-        result = None
+        if boxed_key not in self._boxed:
+            stored = decoded(self.store.get("outcome", boxed_key))
+            if stored is None:
+                stored = self._simulated(a, b, start, key, rel)
+                self.store.put("outcome", boxed_key, encoded(stored))
+            self._boxed[boxed_key] = stored
+        return self._boxed[boxed_key]
+
+    def _simulated(self, a: State, b: State, start: Start, key: tuple[object, ...],
+                   rel: tuple[float, ...]) -> Outcome:
+        """The outcome of a -> b from `start`, simulated in the frame of the source cell
+        (that cell at CELL, the boxes `rel` from its centre): a function of the key alone,
+        wherever the move is on the map."""
+        (c0, r0), (c1, r1) = a[0], b[0]
+        a, b = (CELL, a[1]), ((CELL[0] + c1 - c0, CELL[1] + r1 - r0), b[1])
+        centre = self.mission.grid.center(CELL)
+        old, new = _absolute(centre, rel)
+        x0 = self.start_positions(a, start)
         trace = self._free(a, b, start, key) if self.shortcut else None
         # a move that has arrived before its first step (a switch between formations with
         # the same offsets) has no samples to replay: it is simulated in its boxes
         if trace is not None and len(trace.x):
-            shift = x0 - np.asarray(self.mission.grid.center(a[0])) - trace.x[0]
-            result = _replay(trace, shift, *_relative_boxes(
-                self.mission.grid.center(a[0]), old, new), self.params.max_barrier_rate)
-        if result is None:
-            result = self.simulate(x0, a, b, old, new).outcome
-        self._boxed[boxed_key] = result
-        return result
+            shift = x0 - np.asarray(centre) - trace.x[0]
+            result = _replay(trace, shift, *_relative_boxes(centre, old, new),
+                             self.params.max_barrier_rate)
+            if result is not None:
+                return result
+        return self.simulate(x0, a, b, old, new).outcome
 
     def _key(self, a: State, b: State, start: Start) -> tuple[object, ...]:
         """A free-space simulation's key: the kind of move and the start it needs."""
@@ -236,7 +254,8 @@ class MoveChecker:
         moving = (c0, r0) != (c1, r1)
         # a move keeping the formation: the deformed starts follow the undeformed one
         deformation = "none" if moving and a[1] == b[1] else start.deformation
-        return (a[1], b[1], c1 - c0, r1 - r0, *np.round(start.offset, 9), deformation)
+        offset = (float(v) for v in np.round(start.offset, 9))
+        return (a[1], b[1], c1 - c0, r1 - r0, *offset, deformation)
 
     def _free(self, a: State, b: State, start: Start, key: tuple[object, ...]) -> Trace:
         if key not in self._traces:
@@ -288,6 +307,35 @@ def _relative(centre: tuple[float, float], old: Box, new: Box) -> tuple[float, .
     cx, cy = centre
     return tuple(round(v, 9) for box in (old, new)
                  for v in (box[0] - cx, box[1] - cy, box[2] - cx, box[3] - cy))
+
+
+def _absolute(centre: tuple[float, float], rel: tuple[float, ...]) -> tuple[Box, Box]:
+    """The boxes (old, new) given relative to `centre` by `_relative`."""
+    cx, cy = centre
+    old, new = (tuple(v + c for v, c in zip(rel[i:i + 4], (cx, cy, cx, cy), strict=True))
+                for i in (0, 4))
+    return (old[0], old[1], old[2], old[3]), (new[0], new[1], new[2], new[3])
+
+
+def encoded(outcome: Outcome) -> Stored:
+    """The outcome as JSON data (`decoded` reads it back exactly)."""
+    return [outcome.arrived, outcome.stuck, outcome.handover, list(outcome.modes),
+            outcome.distance]
+
+
+def decoded(stored: Stored | None) -> Outcome | None:
+    """The outcome `encoded` wrote, or None for anything else (a damaged store)."""
+    if not isinstance(stored, list) or len(stored) != 5:
+        return None
+    arrived, stuck, handover, modes, distance = stored
+    numbers = (int, float)
+    if not (arrived is None or isinstance(arrived, numbers)) or not isinstance(
+            distance, numbers) or not isinstance(stuck, bool) or not isinstance(
+            handover, bool) or not isinstance(modes, list) or len(modes) != len(QP_MODES) \
+            or not all(isinstance(m, int) for m in modes):
+        return None
+    return Outcome(None if arrived is None else float(arrived), stuck, handover,
+                   tuple(modes), float(distance))
 
 
 def _relative_boxes(centre: tuple[float, float], old: Box, new: Box

@@ -84,17 +84,27 @@ def goal_table(mission: Mission, body: fm.Formula) -> np.ndarray:
     return out
 
 
+SPARSE_SEARCH_STATES = 50_000
+"""From this many states up, `reachable` runs scipy's breadth-first search over a sparse
+matrix; below it, a plain one (importing scipy.sparse costs more than searching there)."""
+
+
 def reachable(d: Dfts, starts: Iterable[StateKey]) -> np.ndarray:
     """`seen[f, c, r]`: the state is reachable from `starts` along the DFTS's edges (one
-    breadth-first search over the sparse edge matrix, plus a source joined to the starts:
-    a sweep per cell of distance costs seconds on a 1024 x 1024 map)."""
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import breadth_first_order
-
+    breadth-first search over the edge list: a sweep per cell of distance costs seconds on
+    a 1024 x 1024 map)."""
     shape = d.exists.shape
     size = int(np.prod(shape))
-    index = np.arange(size).reshape(shape)
-    src, dst = [], []
+    src, dst = _edges(d, np.arange(size).reshape(shape))
+    seeds = sorted({int(np.ravel_multi_index((f, c, r), shape)) for f, c, r in starts
+                    if d.exists[f, c, r]})
+    search = _sparse_search if size >= SPARSE_SEARCH_STATES else _plain_search
+    return search(size, src, dst, seeds).reshape(shape)
+
+
+def _edges(d: Dfts, index: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Every edge of the DFTS as (source, target) flat state indices."""
+    src, dst = [np.zeros(0, dtype=np.int64)], [np.zeros(0, dtype=np.int64)]
     for f in range(len(d.formations)):
         for k, (_, (dx, dy)) in enumerate(DIRECTIONS):
             cs, rs = np.nonzero(d.moves[f, k])
@@ -105,16 +115,41 @@ def reachable(d: Dfts, starts: Iterable[StateKey]) -> np.ndarray:
                 cs, rs = np.nonzero(d.switches[f, g])
                 src.append(index[f, cs, rs])
                 dst.append(index[g, cs, rs])
-    seeds = [index[f, c, r] for f, c, r in starts if d.exists[f, c, r]]
-    src.append(np.full(len(seeds), size, dtype=np.int64))
-    dst.append(np.asarray(seeds, dtype=np.int64))
-    rows, cols = np.concatenate(src), np.concatenate(dst)
+    return np.concatenate(src), np.concatenate(dst)
+
+
+def _plain_search(size: int, src: np.ndarray, dst: np.ndarray, seeds: list[int]
+                  ) -> np.ndarray:
+    order = np.argsort(src, kind="stable")
+    targets = dst[order].tolist()
+    bounds = np.searchsorted(src[order], np.arange(size + 1)).tolist()
+    seen = [False] * size
+    queue = deque(seeds)
+    for s in seeds:
+        seen[s] = True
+    while queue:
+        s = queue.popleft()
+        for t in targets[bounds[s]:bounds[s + 1]]:
+            if not seen[t]:
+                seen[t] = True
+                queue.append(t)
+    return np.array(seen, dtype=bool)
+
+
+def _sparse_search(size: int, src: np.ndarray, dst: np.ndarray, seeds: list[int]
+                   ) -> np.ndarray:
+    """The search from a source joined to the seeds, in scipy (C)."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import breadth_first_order
+
+    rows = np.concatenate([src, np.full(len(seeds), size, dtype=np.int64)])
+    cols = np.concatenate([dst, np.asarray(seeds, dtype=np.int64)])
     graph = coo_matrix((np.ones(len(rows), dtype=np.int8), (rows, cols)),
                        shape=(size + 1, size + 1)).tocsr()
     order = breadth_first_order(graph, size, directed=True, return_predecessors=False)
     seen = np.zeros(size + 1, dtype=bool)
     seen[order] = True
-    return seen[:size].reshape(shape)
+    return seen[:size]
 
 
 def start_keys(mission: Mission) -> list[StateKey]:

@@ -174,7 +174,7 @@ class Refinement:
         self.workspace = workspace
         self.formations = {name: np.asarray(f, dtype=float) for name, f in formations.items()}
         self.params = params
-        self.qp = FormationQp(params)
+        self._qp: FormationQp | None = None
         self.target: State | None = None
         self.box: Box | None = None
         self.next_box: Box | None = None
@@ -183,6 +183,14 @@ class Refinement:
         self.assignment: tuple[int, ...] = tuple(range(params.robots))
         """Robot i -> the slot of the target formation it is steered to."""
         self._boxes: dict[tuple[State, State], Box] = {}
+
+    @property
+    def qp(self) -> FormationQp:
+        """The refinement QP, compiled on first use (a feasibility check answered from its
+        store needs only the boxes)."""
+        if self._qp is None:
+            self._qp = FormationQp(self.params)
+        return self._qp
 
     def nominal(self, state: State) -> np.ndarray:
         """Robot positions (r, 2) of `state`: the cell's centre plus the formation's offsets."""

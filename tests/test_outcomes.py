@@ -1,0 +1,131 @@
+"""The feasibility stage's store of answers (`abstraction.outcomes`): it saves simulations and
+changes nothing else, whatever state it is in."""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import feasibility_record
+import pytest
+
+from swarmspec import pipeline
+from swarmspec.abstraction import feasibility, outcomes
+from swarmspec.source import SourceFile
+
+ROOT = Path(__file__).resolve().parent.parent
+PAPER = (ROOT / "specs" / "paper_case.swarm").read_text("utf-8")
+CAMPAIGN = dict(feasibility_record.missions())
+HURRIED = CAMPAIGN["campaign_50_hurried.swarm"]
+
+
+@pytest.fixture
+def home(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    """A fresh SWARMSPEC_HOME with the store on."""
+    monkeypatch.setenv("SWARMSPEC_HOME", str(tmp_path))
+    monkeypatch.delenv(outcomes.SWITCH, raising=False)
+    return tmp_path
+
+
+def _record(text: str, name: str = "m.swarm") -> str:
+    return feasibility_record.dump(feasibility_record.record(text, name))
+
+
+def _mission(text: str, name: str = "m.swarm") -> object:
+    mission = pipeline.lint_source(SourceFile(name, text)).mission
+    assert mission is not None
+    return mission
+
+
+@pytest.mark.parametrize("text", [PAPER, HURRIED], ids=["paper_case", "campaign_50_hurried"])
+def test_a_warm_store_decides_as_no_store_and_simulates_nothing(
+        text: str, home: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv(outcomes.SWITCH, "off")
+    without = _record(text)
+    assert not (home / "cache" / "feasibility").exists()  # off writes nothing
+    monkeypatch.delenv(outcomes.SWITCH)
+    cold = _record(text)
+    assert list((home / "cache" / "feasibility").iterdir())
+    warm = _record(text)
+    assert cold == without and warm == without
+    again = feasibility.abstract(_mission(text))  # type: ignore[arg-type]
+    assert again.pruned.simulations == 0 and again.feasibility is not None
+    assert again.feasibility.checker.store.hits > 0
+
+
+def test_answers_are_shared_between_maps_and_stay_exact(home: Path,
+                                                        monkeypatch: pytest.MonkeyPatch) -> None:
+    """An answer is a function of its key: a mission decides the same whether the store holds
+    another map's answers or none (the simulations run in the source cell's frame)."""
+    others = [CAMPAIGN[f"campaign_{seed}_hurried.swarm"] for seed in (37, 48)]
+    monkeypatch.setenv(outcomes.SWITCH, "off")
+    alone = [_record(t) for t in others]
+    monkeypatch.delenv(outcomes.SWITCH)
+    _record(HURRIED)  # fills the store with another map's answers first
+    assert [_record(t) for t in others] == alone
+
+
+def test_the_fingerprint_is_what_every_answer_shares() -> None:
+    base = _mission(PAPER)
+    moved = _mission(PAPER.replace("settle_time 4.0", "settle_time 5.0"))
+    assert outcomes.fingerprint(base) != outcomes.fingerprint(moved)  # type: ignore[arg-type]
+    wider = _mission(PAPER.replace("(-0.35, 0)", "(-0.34, 0)", 1))
+    assert outcomes.fingerprint(base) != outcomes.fingerprint(wider)  # type: ignore[arg-type]
+    renamed = _mission(PAPER.replace("mission paper_case", "mission other"))
+    assert outcomes.fingerprint(base) == outcomes.fingerprint(renamed)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("damage", ["not json", '{"format": 1, "answers": [1, 2]}',
+                                    '{"format": 99, "answers": {}}', "garbage values"])
+def test_a_damaged_store_is_ignored(damage: str, home: Path) -> None:
+    expected = _record(PAPER)
+    for path in (home / "cache" / "feasibility").glob("*/*.json"):
+        if damage == "garbage values":
+            data = json.loads(path.read_text("utf-8"))
+            data["answers"] = {k: ["x", 1, None] for k in data["answers"]}
+            path.write_text(json.dumps(data), "utf-8")
+        else:
+            path.write_text(damage, "utf-8")
+    assert _record(PAPER) == expected
+    assert _record(PAPER) == expected  # and what the damaged run wrote back is sound
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only folders")
+def test_a_read_only_store_costs_time_not_correctness(home: Path) -> None:
+    expected = _record(PAPER)
+    store = home / "cache" / "feasibility"
+    for folder in [store, *store.iterdir()]:
+        folder.chmod(0o500)
+    try:
+        assert _record(PAPER.replace("settle_time 4.0", "settle_time 5.0")) != expected
+        assert _record(PAPER) == expected
+    finally:
+        for folder in [store, *store.iterdir()]:
+            folder.chmod(0o700)
+
+
+def test_the_store_keeps_the_newest_fingerprints(home: Path,
+                                                 monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(outcomes, "MAX_FILES", 2)
+    for settle in (4, 5, 6):
+        _record(PAPER.replace("settle_time 4.0", f"settle_time {settle}.0"))
+    kept = sorted(p.name for p in (home / "cache" / "feasibility").iterdir())
+    assert len(kept) == 2
+    newest = _mission(PAPER.replace("settle_time 4.0", "settle_time 6.0"))
+    assert outcomes.fingerprint(newest)[:40] in kept  # type: ignore[arg-type]
+
+
+def test_check_answers_the_same_from_the_store(home: Path,
+                                               capsys: pytest.CaptureFixture[str]) -> None:
+    """`check --format json` prints the same (but for the times) cold and warm."""
+    from swarmspec.cli import main
+
+    def checked() -> dict[str, object]:
+        assert main(["check", str(ROOT / "specs" / "paper_case.swarm"), "--format", "json"]) == 0
+        data = json.loads(capsys.readouterr().out)
+        for key in ("timings", "total_seconds", "peak_memory_mb"):
+            data["result"].pop(key)
+        return data  # type: ignore[no-any-return]
+
+    assert checked() == checked()
