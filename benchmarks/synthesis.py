@@ -6,6 +6,11 @@ paper's assumptions, home and goal at opposite corners, connected).
 swarmspec is timed as `swarmspec check FILE --format json` in a subprocess,
 end to end (process start, front end, DFTS, QP feasibility, BDD game,
 fixpoint, strategy); its peak memory is the child's maximum resident set.
+Twice: cold (a fresh SWARMSPEC_HOME, so the store of QP feasibility answers is
+empty and every move is simulated) and warm (the same check again, answered
+from the store the mission's first check filled: the edit-check loop, and every
+`compile`, `simulate` or `demo` after a `check`). Both run with bytecode
+compiled, as an installed package has it (`installed`).
 
 slugs (C++, CUDD; `--slugs PATH`, not a dependency: docs/performance.md says
 how to build it) is timed as its own process, from start to explicit
@@ -177,7 +182,12 @@ sys.exit(os.waitstatus_to_exitcode(status))
 peak memory: a child forked from this (large) process would count its pages too."""
 
 
-def measured(cmd: list[str], timeout: float, cwd: Path | None = None) -> dict[str, Any]:
+ENV: dict[str, str] = {}
+"""Set by `main` for every timed process: the bytecode cache and swarmspec's home."""
+
+
+def measured(cmd: list[str], timeout: float, cwd: Path | None = None,
+             env: dict[str, str] | None = None) -> dict[str, Any]:
     """Run `cmd`; wall and CPU seconds, peak resident memory (MiB) and its output. On a
     shared machine the CPU time (user + system) varies much less than the wall time."""
     import shutil
@@ -185,7 +195,8 @@ def measured(cmd: list[str], timeout: float, cwd: Path | None = None) -> dict[st
     exe = shutil.which(cmd[0]) or cmd[0]
     with tempfile.TemporaryFile("w+") as out, tempfile.TemporaryFile("w+") as err:
         proc = subprocess.Popen([sys.executable, "-S", "-c", LAUNCHER, exe, *cmd[1:]],
-                                stdout=out, stderr=err, cwd=cwd)
+                                stdout=out, stderr=err, cwd=cwd,
+                                env={**os.environ, **ENV, **(env or {})})
         try:
             proc.wait(timeout)
         except subprocess.TimeoutExpired:
@@ -210,9 +221,13 @@ def median_run(run: Any, repeat: int) -> dict[str, Any]:
     return chosen
 
 
-def time_swarmspec(path: Path, timeout: float) -> dict[str, Any]:
+def time_swarmspec(path: Path, timeout: float, home: Path | None = None) -> dict[str, Any]:
+    """`swarmspec check` on `path`, with `home` as SWARMSPEC_HOME (its store of feasibility
+    answers: a fresh folder is a cold store, one a check of this mission filled is warm)."""
     exe = Path(sys.executable).with_name("swarmspec")
-    run = measured([str(exe), "check", str(path), "--format", "json"], timeout)
+    home = home or Path(tempfile.mkdtemp(dir=ENV.get("SWARMSPEC_HOME")))
+    run = measured([str(exe), "check", str(path), "--format", "json"], timeout,
+                   env={"SWARMSPEC_HOME": str(home)})
     if run["timeout"]:
         return {"status": "timeout", "seconds": timeout}
     try:
@@ -370,21 +385,28 @@ def _game_ratio(slugs: dict[str, Any] | None, swarmspec: dict[str, Any]) -> str:
 def grid_rows(args: argparse.Namespace, tmp: Path) -> list[dict[str, Any]]:
     rows = []
     print("wall seconds (CPU seconds in parentheses); ratios > 1: swarmspec is faster; "
-          "'game to strategy': swarmspec's bdd game + fixpoint + strategy stages, the work "
-          "slugs does (end to end adds Python start-up, the front end, the DFTS and the QP "
+          "'cold': a first check, the store of QP feasibility answers empty; 'warm': the "
+          "same check again, answered from the store its first run filled; 'game to "
+          "strategy': swarmspec's bdd game + fixpoint + strategy stages, the work slugs "
+          "does (end to end adds Python start-up, the front end, the DFTS and the QP "
           "feasibility stage, which slugs does not do)", flush=True)
-    print("| N x N x 3 | states | swarmspec end to end [s] | qp feasibility [s] "
-          "| game to strategy [s] | fixpoint [s] | memory [MB] | nodes "
-          "| slugs [s] | slugs memory [MB] | slugs / swarmspec end to end "
+    print("| N x N x 3 | states | end to end, cold [s] | end to end, warm [s] "
+          "| qp feasibility cold / warm [s] | game to strategy [s] | fixpoint [s] "
+          "| memory [MB] | nodes | slugs [s] | slugs memory [MB] "
+          "| slugs / swarmspec cold | slugs / swarmspec warm "
           "| slugs / swarmspec game to strategy | TuLiP [s] "
-          "| TuLiP / swarmspec | verdicts |", flush=True)
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|", flush=True)
+          "| TuLiP / swarmspec cold | TuLiP / swarmspec warm | verdicts |", flush=True)
+    print("|---" * 18 + "|", flush=True)
     for n in args.sizes:
         path = tmp / f"bench_{n}.swarm"
         path.write_text(generate(n, args.seed))
         repeat = args.repeat if n <= 128 else 1
+        warm = Path(tempfile.mkdtemp(dir=tmp))
         row: dict[str, Any] = {"n": n, "swarmspec": median_run(
             lambda p=path: time_swarmspec(p, args.timeout), repeat)}
+        time_swarmspec(path, args.timeout, warm)  # fills the store, untimed
+        row["swarmspec_warm"] = median_run(
+            lambda p=path: time_swarmspec(p, args.timeout, warm), repeat)
         if args.slugs and n in args.slugs_sizes:
             game = tmp / f"bench_{n}.slugsin"
             row["slugs_input"] = slugs_input(path, game)
@@ -394,17 +416,19 @@ def grid_rows(args: argparse.Namespace, tmp: Path) -> list[dict[str, Any]]:
         if n in args.tulip_sizes:
             row["tulip"] = time_tulip(path, args.tulip_timeout)
         rows.append(row)
-        s, sl, tu = row["swarmspec"], row.get("slugs"), row.get("tulip")
-        verdicts = "/".join(str(r.get("realizable"))[0] for r in (s, sl, tu) if r)
-        stages = s.get("stages", {})
+        s, w = row["swarmspec"], row["swarmspec_warm"]
+        sl, tu = row.get("slugs"), row.get("tulip")
+        verdicts = "/".join(str(r.get("realizable"))[0] for r in (s, w, sl, tu) if r)
+        stages, warm_stages = s.get("stages", {}), w.get("stages", {})
         game = game_to_strategy(s)
         s["game_to_strategy_seconds"] = game
-        print(f"| {n} | {s.get('states', '-')} | {_s(s)} "
-              f"| {stages.get('qp feasibility', '-')} | {'-' if game is None else game} "
-              f"| {stages.get('fixpoint', '-')} "
+        print(f"| {n} | {s.get('states', '-')} | {_s(s)} | {_s(w)} "
+              f"| {stages.get('qp feasibility', '-')} / {warm_stages.get('qp feasibility', '-')} "
+              f"| {'-' if game is None else game} | {stages.get('fixpoint', '-')} "
               f"| {s.get('memory_mb', '-')} | {s.get('strategy_nodes', '-')} | {_s(sl)} "
-              f"| {(sl or {}).get('memory_mb', '-')} | {_ratio(sl, s)} | {_game_ratio(sl, s)} "
-              f"| {_s(tu)} | {_ratio(tu, s)} | {verdicts} |", flush=True)
+              f"| {(sl or {}).get('memory_mb', '-')} | {_ratio(sl, s)} | {_ratio(sl, w)} "
+              f"| {_game_ratio(sl, s)} | {_s(tu)} | {_ratio(tu, s)} | {_ratio(tu, w)} "
+              f"| {verdicts} |", flush=True)
     return rows
 
 
@@ -454,6 +478,21 @@ def input_rows(args: argparse.Namespace, tmp: Path) -> list[dict[str, Any]]:
     return rows
 
 
+def installed(tmp: Path) -> None:
+    """Time swarmspec as installed: with its bytecode compiled, as pip compiles it (this
+    checkout is an editable install, and the environment may say not to write bytecode,
+    which would compile every module from source in every timed run). The bytecode goes
+    to a temporary folder, never into the source tree; one untimed check writes it."""
+    ENV.pop("PYTHONDONTWRITEBYTECODE", None)
+    os.environ.pop("PYTHONDONTWRITEBYTECODE", None)
+    ENV["PYTHONPYCACHEPREFIX"] = str(tmp / "bytecode")
+    ENV["SWARMSPEC_HOME"] = str(tmp / "homes")
+    Path(ENV["SWARMSPEC_HOME"]).mkdir()
+    exe = Path(sys.executable).with_name("swarmspec")
+    measured([str(exe), "check", str(SIGNALS), "--format", "json"], 600,
+             env={"SWARMSPEC_FEASIBILITY_STORE": "off"})
+
+
 def machine() -> dict[str, Any]:
     return {"python": platform.python_version(), "platform": platform.platform(),
             "cpus": os.cpu_count(), "load_average": [round(x, 2) for x in os.getloadavg()]}
@@ -477,6 +516,7 @@ def main() -> int:
     args = ap.parse_args()
     started = machine()
     with tempfile.TemporaryDirectory() as tmp:
+        installed(Path(tmp))
         rows = grid_rows(args, Path(tmp))
         inputs = [] if args.no_inputs else input_rows(args, Path(tmp))
     args.output.parent.mkdir(parents=True, exist_ok=True)

@@ -3,7 +3,8 @@
 Everything goes under one per-user folder, never into the working directory (which is
 often a source tree): `$SWARMSPEC_HOME` if set, else `$XDG_CACHE_HOME/swarmspec`, else
 `~/.cache/swarmspec`. Inside it: `build/` (compiled modules), `runs/` (simulation runs) and
-`cache/` (modules compiled for `simulate`, keyed by source and toolchain hash).
+`cache/` (modules compiled for `simulate`, keyed by source and toolchain hash; and
+`cache/feasibility/`, the QP feasibility stage's answers, `abstraction/outcomes.py`).
 """
 
 from __future__ import annotations

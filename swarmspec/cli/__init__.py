@@ -10,15 +10,21 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 from collections.abc import Sequence
 from types import ModuleType
 from typing import NoReturn
 
-from swarmspec import __version__
-from swarmspec.cli import lint
-from swarmspec.cli.common import EXIT_CANNOT_RUN, EXIT_ERRORS, EXIT_OK
-from swarmspec.cli.output import usage_error
+# Every array here is small (a few robots, one grid): a BLAS thread pool only costs start-up
+# time and CPU (25 ms of a 0.35 s check). Set before numpy is imported; the user's setting
+# wins.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+from swarmspec import __version__  # noqa: E402
+from swarmspec.cli import lint  # noqa: E402
+from swarmspec.cli.common import EXIT_CANNOT_RUN, EXIT_ERRORS, EXIT_OK  # noqa: E402
+from swarmspec.cli.output import usage_error  # noqa: E402
 
 __all__ = ["EXIT_CANNOT_RUN", "EXIT_ERRORS", "EXIT_OK", "build_parser", "main"]
 
