@@ -129,3 +129,32 @@ def test_check_answers_the_same_from_the_store(home: Path,
         return data  # type: ignore[no-any-return]
 
     assert checked() == checked()
+
+
+def test_answers_do_not_depend_on_the_order_formations_are_declared(
+        home: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The fingerprint sorts the formations, so the keys name them (never their index)."""
+    lines = PAPER.splitlines(keepends=True)
+    declared = [i for i, line in enumerate(lines) if line.startswith("formation ")]
+    swapped = list(lines)
+    swapped[declared[0]], swapped[declared[-1]] = lines[declared[-1]], lines[declared[0]]
+    other = "".join(swapped)
+    assert outcomes.fingerprint(_mission(other)) == outcomes.fingerprint(_mission(PAPER))  # type: ignore[arg-type]
+    monkeypatch.setenv(outcomes.SWITCH, "off")
+    alone = _record(other)
+    monkeypatch.delenv(outcomes.SWITCH)
+    _record(PAPER)
+    assert _record(other) == alone
+
+
+def test_every_key_names_its_formations(home: Path) -> None:
+    """Keys hold formation names, never indices (which change with the declaration order
+    while the fingerprint, sorting the formations, does not)."""
+    import ast
+
+    _record(PAPER)
+    names = {"horizon", "vertical", "triangle"}
+    for path in (home / "cache" / "feasibility").glob("*/*.json"):
+        for text in json.loads(path.read_text("utf-8"))["answers"]:
+            key = ast.literal_eval(text)
+            assert {key[0], key[1]} <= names, (path.name, key)

@@ -146,10 +146,11 @@ class Feasibility:
             self._failures[memo] = found
         return self._failures[memo]
 
-    def group_failure(self, a: State, b: State, group: tuple[object, ...]) -> Failure | None:
-        """`failure(a, b, None)` for a move of a group of `_by_surroundings` (its kind and
-        the blocked cells around it, which decide the move's box): remembered by the group,
-        which spares computing the box."""
+    def group_failure(self, a: State, b: State, around: str) -> Failure | None:
+        """`failure(a, b, None)` for a move of a group of `_by_surroundings`: remembered by
+        the kind of move and the blocked cells `around` it (which decide its box), which
+        spares computing the box."""
+        group = (a[1], b[1], _direction(a, b), around)  # names: indices depend on the order
         if group not in self._groups:
             known, found = _decoded(self.checker.store.get("group", group), self.starts(a, b))
             if not known:
@@ -260,7 +261,7 @@ def prune(mission: Mission, d: Dfts, feasibility: Feasibility | None = None
         cs, rs = np.nonzero(cells)
         for first, same, around in _by_surroundings(mission, d, kind, f, k, cs, rs):
             a, b = _Moves.ends(d, kind, f, k, int(cs[first]), int(rs[first]))
-            why = check.group_failure(a, b, (kind, f, k, around))
+            why = check.group_failure(a, b, around)
             if why is None:
                 continue
             kept[cs[same], rs[same]] = False
@@ -372,7 +373,7 @@ def recovered_switches(mission: Mission, d: Dfts) -> tuple[int, int]:
         reshuffled += len(cs)
         for first, same, around in _by_surroundings(mission, d, kind, f, g, cs, rs):
             a, b = _Moves.ends(d, kind, f, g, int(cs[first]), int(rs[first]))
-            failed = fixed.group_failure(a, b, (kind, f, g, around)) is not None
+            failed = fixed.group_failure(a, b, around) is not None
             recovered += len(same) if failed else 0
     fixed.save()
     return reshuffled, recovered
