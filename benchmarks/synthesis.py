@@ -406,7 +406,7 @@ def grid_rows(args: argparse.Namespace, tmp: Path) -> list[dict[str, Any]]:
             lambda p=path: time_swarmspec(p, args.timeout), repeat)}
         time_swarmspec(path, args.timeout, warm)  # fills the store, untimed
         row["swarmspec_warm"] = median_run(
-            lambda p=path: time_swarmspec(p, args.timeout, warm), repeat)
+            lambda p=path, h=warm: time_swarmspec(p, args.timeout, h), repeat)
         if args.slugs and n in args.slugs_sizes:
             game = tmp / f"bench_{n}.slugsin"
             row["slugs_input"] = slugs_input(path, game)

@@ -4,6 +4,7 @@ paper's prune-and-re-solve loop, and closed-loop runs of what it keeps."""
 from __future__ import annotations
 
 import math
+import os
 from pathlib import Path
 
 import feasibility_record
@@ -322,6 +323,8 @@ def test_the_stage_uses_scipys_assignment_without_importing_scipy_optimize() -> 
         "assert 'scipy.optimize' not in sys.modules, 'scipy.optimize imported'\n"
         "import scipy.optimize\n"
         "assert solve is scipy.optimize.linear_sum_assignment\n")
+    # the store off: answers read from it would need no simulation, hence no assignment
+    env = {**os.environ, "SWARMSPEC_FEASIBILITY_STORE": "off"}
     run = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
-                         timeout=120)
+                         timeout=120, env=env)
     assert run.returncode == 0, run.stderr

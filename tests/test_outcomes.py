@@ -153,7 +153,7 @@ def test_every_key_names_its_formations(home: Path) -> None:
     import ast
 
     _record(PAPER)
-    names = {"horizon", "vertical", "triangle"}
+    names = {"horizon", "vertical", "triangle"}  # first in every key of every section
     for path in (home / "cache" / "feasibility").glob("*/*.json"):
         for text in json.loads(path.read_text("utf-8"))["answers"]:
             key = ast.literal_eval(text)

@@ -159,6 +159,21 @@ class Feasibility:
             self._groups[group] = found
         return self._groups[group]
 
+    def reassigns(self, a: State, b: State) -> bool:
+        """The switch a -> b, from a's nominal positions, takes some robot i to another slot
+        than i (`runtime.slot_assignment`). Remembered in the store: it depends on the
+        formations alone, and a warm check then needs no scipy."""
+        key = (a[1], b[1])
+        stored = self.checker.store.get("assignment", key)
+        if isinstance(stored, list) and len(stored) == 1 and isinstance(stored[0], bool):
+            return stored[0]
+        identity = tuple(range(self.mission.params.robots))
+        slots = np.asarray(self.mission.formation(b[1]).offsets, dtype=float)
+        nominal = self.checker.refinement.nominal(a)
+        found = slot_assignment(nominal, slots, identity) != identity
+        self.checker.store.put("assignment", key, [found])
+        return found
+
     def starts(self, a: State, b: State) -> list[Start]:
         """`moves.worst_starts` of a -> b, one list per kind of move."""
         key = (a[1], b[1], _direction(a, b))
@@ -360,15 +375,13 @@ def recovered_switches(mission: Mission, d: Dfts) -> tuple[int, int]:
     not robot i in slot i, and those of them the fixed numbering drops (they fail, with robot
     i steered to slot i, from a worst-case start inside their box)."""
     fixed = Feasibility(replace(mission, params=replace(mission.params, assignment="fixed")))
-    identity = tuple(range(mission.params.robots))
     reshuffled = recovered = 0
     for kind, f, g, cells in _Moves.kinds(d):
         if kind != "switches":
             continue
         cs, rs = np.nonzero(cells)
         a, b = _Moves.ends(d, kind, f, g, int(cs[0]), int(rs[0]))
-        slots = np.asarray(mission.formation(b[1]).offsets, dtype=float)
-        if slot_assignment(fixed.checker.refinement.nominal(a), slots, identity) == identity:
+        if not fixed.reassigns(a, b):
             continue
         reshuffled += len(cs)
         for first, same, around in _by_surroundings(mission, d, kind, f, g, cs, rs):

@@ -96,8 +96,9 @@ def fingerprint(mission: Mission) -> str:
 
 class OutcomeStore:
     """The stored answers of one fingerprint, in sections ("outcome": one simulation;
-    "failure", "group": one move's verdict over its starts), each a JSON file in the
-    fingerprint's folder, read when first asked and written back by `save`."""
+    "failure", "group": one move's verdict over its starts; "assignment": whether a
+    switch re-assigns robots), each a JSON file in the fingerprint's folder, read when
+    first asked and written back by `save`."""
 
     def __init__(self, where: Path | None) -> None:
         self.where = where

@@ -21,13 +21,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from swarmspec.abstraction.moves import MoveChecker, Start, State
 from swarmspec.controller.params import QpParams, param_specs
 from swarmspec.mission import Mission
+
+if TYPE_CHECKING:  # `lint` needs the closed-form bound only, not the QP (nor casadi)
+    from swarmspec.abstraction.moves import Start, State
 
 GRID = 512
 """Distances at which the certificate bound is evaluated along a move."""
@@ -60,6 +62,8 @@ def one_cell_move(params: QpParams, cell_size: float) -> float:
 def _arrives(mission: Mission, a: State, b: State, start: Start, **change: Any) -> bool:
     """Does a -> b, from `start` inside its own box, arrive within settle_time with the
     parameters changed as given?"""
+    from swarmspec.abstraction.moves import MoveChecker
+
     changed = replace(mission, params=replace(mission.params, **change))
     checker = MoveChecker(changed)
     outcome = checker.outcome(a, b, start, None)
