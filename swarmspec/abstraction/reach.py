@@ -91,20 +91,22 @@ matrix; below it, a plain one (importing scipy.sparse costs more than searching 
 
 def reachable(d: Dfts, starts: Iterable[StateKey]) -> np.ndarray:
     """`seen[f, c, r]`: the state is reachable from `starts` along the DFTS's edges (one
-    breadth-first search over the edge list: a sweep per cell of distance costs seconds on
-    a 1024 x 1024 map)."""
+    breadth-first search over the edge list, from a source joined to the starts: a sweep
+    per cell of distance costs seconds on a 1024 x 1024 map)."""
     shape = d.exists.shape
     size = int(np.prod(shape))
-    src, dst = _edges(d, np.arange(size).reshape(shape))
     seeds = sorted({int(np.ravel_multi_index((f, c, r), shape)) for f, c, r in starts
                     if d.exists[f, c, r]})
+    src, dst = _edges(d, np.arange(size).reshape(shape), size, seeds)
     search = _sparse_search if size >= SPARSE_SEARCH_STATES else _plain_search
-    return search(size, src, dst, seeds).reshape(shape)
+    return search(size + 1, src, dst, size)[:size].reshape(shape)
 
 
-def _edges(d: Dfts, index: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Every edge of the DFTS as (source, target) flat state indices."""
-    src, dst = [np.zeros(0, dtype=np.int64)], [np.zeros(0, dtype=np.int64)]
+def _edges(d: Dfts, index: np.ndarray, source: int, seeds: list[int]
+           ) -> tuple[np.ndarray, np.ndarray]:
+    """Every edge of the DFTS as (source, target) flat state indices, and one from
+    `source` to each seed (concatenated once: on a 1024 x 1024 map they are 17 million)."""
+    src, dst = [np.full(len(seeds), source, dtype=np.int64)], [np.asarray(seeds, np.int64)]
     for f in range(len(d.formations)):
         for k, (_, (dx, dy)) in enumerate(DIRECTIONS):
             cs, rs = np.nonzero(d.moves[f, k])
@@ -118,15 +120,13 @@ def _edges(d: Dfts, index: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.concatenate(src), np.concatenate(dst)
 
 
-def _plain_search(size: int, src: np.ndarray, dst: np.ndarray, seeds: list[int]
-                  ) -> np.ndarray:
+def _plain_search(nodes: int, src: np.ndarray, dst: np.ndarray, source: int) -> np.ndarray:
     order = np.argsort(src, kind="stable")
     targets = dst[order].tolist()
-    bounds = np.searchsorted(src[order], np.arange(size + 1)).tolist()
-    seen = [False] * size
-    queue = deque(seeds)
-    for s in seeds:
-        seen[s] = True
+    bounds = np.searchsorted(src[order], np.arange(nodes + 1)).tolist()
+    seen = [False] * nodes
+    seen[source] = True
+    queue = deque([source])
     while queue:
         s = queue.popleft()
         for t in targets[bounds[s]:bounds[s + 1]]:
@@ -136,20 +136,17 @@ def _plain_search(size: int, src: np.ndarray, dst: np.ndarray, seeds: list[int]
     return np.array(seen, dtype=bool)
 
 
-def _sparse_search(size: int, src: np.ndarray, dst: np.ndarray, seeds: list[int]
-                   ) -> np.ndarray:
-    """The search from a source joined to the seeds, in scipy (C)."""
+def _sparse_search(nodes: int, src: np.ndarray, dst: np.ndarray, source: int) -> np.ndarray:
+    """The same search in scipy (C)."""
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import breadth_first_order
 
-    rows = np.concatenate([src, np.full(len(seeds), size, dtype=np.int64)])
-    cols = np.concatenate([dst, np.asarray(seeds, dtype=np.int64)])
-    graph = coo_matrix((np.ones(len(rows), dtype=np.int8), (rows, cols)),
-                       shape=(size + 1, size + 1)).tocsr()
-    order = breadth_first_order(graph, size, directed=True, return_predecessors=False)
-    seen = np.zeros(size + 1, dtype=bool)
+    graph = coo_matrix((np.ones(len(src), dtype=np.int8), (src, dst)),
+                       shape=(nodes, nodes)).tocsr()
+    order = breadth_first_order(graph, source, directed=True, return_predecessors=False)
+    seen = np.zeros(nodes, dtype=bool)
     seen[order] = True
-    return seen[:size]
+    return seen
 
 
 def start_keys(mission: Mission) -> list[StateKey]:
