@@ -114,6 +114,34 @@ def test_the_store_keeps_the_newest_fingerprints(home: Path,
     assert len(kept) == 2
     newest = _mission(PAPER.replace("settle_time 4.0", "settle_time 6.0"))
     assert outcomes.fingerprint(newest)[:40] in kept  # type: ignore[arg-type]
+    monkeypatch.setattr(outcomes, "MAX_BYTES", 1)  # the newest is kept, whatever its size
+    _record(PAPER.replace("settle_time 4.0", "settle_time 7.0"))
+    assert len(list((home / "cache" / "feasibility").iterdir())) == 1
+
+
+def test_checks_writing_the_store_at_once_leave_it_sound(
+        home: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Campaign workers and editors check in parallel: each write replaces the file whole
+    (merged with what it read), so the store stays readable and its answers right."""
+    import subprocess
+    import sys
+
+    texts = [CAMPAIGN[f"campaign_{seed}_hurried.swarm"] for seed in (37, 48, 50)]
+    script = ("import sys; sys.path.insert(0, sys.argv[2]); import feasibility_record as r; "
+              "r.record(open(sys.argv[1]).read(), 'm.swarm')")
+    paths = []
+    for k, text in enumerate(texts):
+        paths.append(home / f"m{k}.swarm")
+        paths[-1].write_text(text, "utf-8")
+    env = {**os.environ, "SWARMSPEC_HOME": str(home)}
+    runs = [subprocess.Popen([sys.executable, "-c", script, str(p), str(ROOT / "tests")],
+                             env=env) for p in paths for _ in range(2)]
+    assert all(run.wait(timeout=600) == 0 for run in runs)
+    for path in (home / "cache" / "feasibility").glob("*/*.json"):
+        assert isinstance(json.loads(path.read_text("utf-8"))["answers"], dict)
+    warm = [_record(t) for t in texts]
+    monkeypatch.setenv(outcomes.SWITCH, "off")
+    assert [_record(t) for t in texts] == warm
 
 
 def test_check_answers_the_same_from_the_store(home: Path,

@@ -38,6 +38,8 @@ CODE = ("swarmspec.abstraction.moves", "swarmspec.controller.runtime",
 LIBRARIES = ("numpy", "casadi", "scipy")
 MAX_FILES = 256
 """Fingerprints kept; the least recently written go first."""
+MAX_BYTES = 256 * 2**20
+"""And at most this much on disk in all (a 16 x 16 map's answers take about 1 MB)."""
 MAX_ENTRIES = 200_000
 """Outcomes kept per fingerprint (about 20 MB); past that, new ones are not saved."""
 SWITCH = "SWARMSPEC_FEASIBILITY_STORE"
@@ -173,8 +175,15 @@ def _write(path: Path, new: dict[str, Stored]) -> dict[str, Stored]:
 
 
 def _trim(where: Path) -> None:
-    """Keep the MAX_FILES most recently written fingerprints."""
-    folders = sorted((p for p in where.iterdir() if p.is_dir()),
-                     key=lambda p: (p.stat().st_mtime_ns, p.name))
-    for old in folders[:max(0, len(folders) - MAX_FILES)]:
-        shutil.rmtree(old, ignore_errors=True)
+    """Keep the most recently written fingerprints, at most MAX_FILES and MAX_BYTES."""
+    sized = []
+    for folder in where.iterdir():
+        if folder.is_dir():
+            files = [p.stat().st_size for p in folder.iterdir()]
+            sized.append((folder.stat().st_mtime_ns, folder.name, folder, sum(files)))
+    sized.sort(reverse=True)  # newest first
+    total = 0
+    for count, (_, _, folder, size) in enumerate(sized):
+        total += size
+        if count >= MAX_FILES or (count > 0 and total > MAX_BYTES):
+            shutil.rmtree(folder, ignore_errors=True)
