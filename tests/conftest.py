@@ -7,8 +7,15 @@ import os
 from pathlib import Path
 
 import pytest
+from hypothesis.configuration import set_hypothesis_home_dir
+
+from swarmspec import locations
 
 ROOT = Path(__file__).resolve().parent.parent
+
+# Hypothesis keeps its example database in ./.hypothesis by default, which is the source
+# tree; it goes to the per-user folder instead (kept between runs, so failures replay).
+set_hypothesis_home_dir(locations.home() / "hypothesis")
 
 
 def pytest_addoption(parser: pytest.Parser) -> None:
