@@ -186,3 +186,25 @@ def test_every_key_names_its_formations(home: Path) -> None:
         for text in json.loads(path.read_text("utf-8"))["answers"]:
             key = ast.literal_eval(text)
             assert {key[0], key[1]} <= names, (path.name, key)
+
+
+def test_a_change_to_the_deciding_code_is_a_new_fingerprint(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """Answers are stale once the code that decides them changes: every module of
+    `outcomes.CODE` is part of the fingerprint, byte for byte."""
+    mission = _mission(PAPER)
+    before = outcomes.fingerprint(mission)  # type: ignore[arg-type]
+    real = Path.read_bytes
+
+    def edited(path: Path) -> bytes:
+        data = real(path)
+        return data + b"\n# edited\n" if path.name == "feasibility.py" else data
+
+    monkeypatch.setattr(Path, "read_bytes", edited)
+    outcomes.code_digest.cache_clear()
+    try:
+        assert outcomes.fingerprint(mission) != before  # type: ignore[arg-type]
+    finally:
+        monkeypatch.undo()
+        outcomes.code_digest.cache_clear()
+    assert outcomes.fingerprint(mission) == before  # type: ignore[arg-type]

@@ -31,10 +31,12 @@ from swarmspec.mission import Mission
 
 FORMAT = 1
 """Bumped when the file layout or the meaning of a key changes."""
-CODE = ("swarmspec.abstraction.moves", "swarmspec.controller.runtime",
+CODE = ("swarmspec.abstraction.feasibility", "swarmspec.abstraction.moves",
+        "swarmspec.abstraction.dfts", "swarmspec.mission", "swarmspec.controller.runtime",
         "swarmspec.controller.qp", "swarmspec.controller.rows",
         "swarmspec.controller.program", "swarmspec.controller.params")
-"""The modules whose code decides an outcome: any change to them is a new fingerprint."""
+"""The modules whose code decides an answer (the simulation, the verdict over the starts,
+the grouping, the map geometry): any change to them is a new fingerprint."""
 LIBRARIES = ("numpy", "casadi", "scipy")
 MAX_FILES = 256
 """Fingerprints kept; the least recently written go first."""
