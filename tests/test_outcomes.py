@@ -208,3 +208,20 @@ def test_a_change_to_the_deciding_code_is_a_new_fingerprint(
         monkeypatch.undo()
         outcomes.code_digest.cache_clear()
     assert outcomes.fingerprint(mission) == before  # type: ignore[arg-type]
+
+
+def test_a_mission_compiles_to_the_same_bytes_with_or_without_the_store(
+        home: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+        ) -> None:
+    from swarmspec.cli import main
+
+    spec = str(ROOT / "specs" / "paper_case.swarm")
+    out = {run: home / run / "paper_case.py" for run in ("none", "cold", "warm")}
+    monkeypatch.setenv(outcomes.SWITCH, "off")
+    assert main(["compile", spec, "-o", str(out["none"])]) == 0
+    monkeypatch.delenv(outcomes.SWITCH)
+    assert main(["compile", spec, "-o", str(out["cold"])]) == 0
+    assert main(["compile", spec, "-o", str(out["warm"])]) == 0
+    capsys.readouterr()
+    none = out["none"].read_bytes()
+    assert out["cold"].read_bytes() == none and out["warm"].read_bytes() == none
