@@ -26,7 +26,8 @@ STDIN = "-"
 """The path that means standard input."""
 
 STDIN_NAME = "<stdin>"
-"""The file name diagnostics give to a mission read from standard input."""
+"""The file name diagnostics give to a mission read from standard input (unless
+`--stdin-filename` names it)."""
 
 _CHUNK = 1 << 16
 
@@ -129,13 +130,13 @@ def _read_bounded(fd: int, name: str, limit: int, regular: bool, kind: str) -> b
 def _read_fd(fd: int, name: str, limit: int, what: str) -> bytes:
     """The bytes behind an open file descriptor, at most `limit`, or SourceError."""
     try:
-        mode = os.fstat(fd).st_mode
-        if stat.S_ISDIR(mode):
+        info = os.fstat(fd)
+        if stat.S_ISDIR(info.st_mode):
             raise SourceError(f"{name}: is a directory, not a file")
-        regular = stat.S_ISREG(mode)
-        if regular and os.fstat(fd).st_size > limit:
-            raise _too_large(name, what, os.fstat(fd).st_size, limit)
-        data = _read_bounded(fd, name, limit, regular, _kind(mode))
+        regular = stat.S_ISREG(info.st_mode)
+        if regular and info.st_size > limit:
+            raise _too_large(name, what, info.st_size, limit)
+        data = _read_bounded(fd, name, limit, regular, _kind(info.st_mode))
     except OSError as exc:
         raise SourceError(f"{name}: cannot read the file ({exc.strerror})") from None
     if len(data) > limit:

@@ -19,12 +19,12 @@ from swarmspec.campaign.spec import Target
 from swarmspec.campaign.store import FILE, StoreError
 from swarmspec.campaign.summary import render
 from swarmspec.cli.common import (
-    DT,
-    DURATION,
     EXIT_CANNOT_RUN,
     EXIT_ERRORS,
     SEED,
     add_command,
+    add_dt,
+    add_duration,
     error,
     in_range,
     realizable,
@@ -89,11 +89,8 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     p.add_argument("--seed", type=in_range(SEED), default=0, metavar="S",
                    help=f"campaign seed; run i is seeded from (S, i) ({SEED.range_text()}; "
                         "default 0)")
-    p.add_argument("--duration", type=in_range(DURATION), default=60.0, metavar="S",
-                   help=f"simulated seconds per run ({DURATION.range_text()}, at least one "
-                        "settle_time; default 60)")
-    p.add_argument("--dt", type=in_range(DT), default=0.01, metavar="S",
-                   help=f"simulation time step ({DT.range_text()}; default 0.01)")
+    add_duration(p, "simulated seconds per run")
+    add_dt(p, "simulation time step")
     add_perturb_option(p, grid=True)
     where = p.add_mutually_exclusive_group()
     where.add_argument("--workers", type=in_range(WORKERS), metavar="N",
@@ -130,16 +127,8 @@ class _Bar:
 
 
 def _options(args: argparse.Namespace) -> dict[str, tuple[float, ...]] | int:
-    """The perturbation grid, after checking every number given (an exit code if bad)."""
-    if args.runs < 1:
-        error("--runs must be at least 1")
-        return EXIT_CANNOT_RUN
-    if args.duration <= 0 or args.dt <= 0 or args.dt > args.duration:
-        error("--duration and --dt must be positive, with dt <= duration")
-        return EXIT_CANNOT_RUN
-    if args.workers is not None and args.workers < 0:
-        error("--workers must be 0 (this process) or more")
-        return EXIT_CANNOT_RUN
+    """The perturbation grid (an exit code if it is bad). The other numbers were checked by
+    argparse (`in_range`), --duration against --dt by `simulation_problem`."""
     try:
         grid = perturb.parse(args.perturb)
         for levels in perturb.points(grid):

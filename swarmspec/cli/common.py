@@ -16,19 +16,23 @@ from swarmspec.controller.params import Param
 from swarmspec.diagnostics import render_all, summary
 from swarmspec.limits import MAX_SIMULATED_VALUATIONS, MAX_SIMULATION_STEPS
 from swarmspec.mission import Mission
-from swarmspec.source import SourceError, SourceFile, read_source, read_stream, stdin
+from swarmspec.source import (
+    STDIN,
+    STDIN_NAME,
+    SourceError,
+    SourceFile,
+    read_source,
+    read_stream,
+    stdin,
+)
 
 if TYPE_CHECKING:
     from swarmspec.synthesis import SynthesisResult
 
 __all__ = ["DT", "DURATION", "EXIT_CANNOT_RUN", "EXIT_ERRORS", "EXIT_OK", "SEED", "STDIN",
-           "add_command", "display_name", "error", "expand", "in_range", "load", "print_why",
-           "read_input", "realizable", "simulation_problem", "synthesized", "warn_if_vacuous"]
-
-STDIN = "-"
-"""The file argument that means standard input."""
-STDIN_NAME = "<stdin>"
-"""How standard input is named in messages, unless `--stdin-filename` says otherwise."""
+           "add_command", "add_dt", "add_duration", "display_name", "error", "expand",
+           "in_range", "load", "print_why", "read_input", "realizable", "simulation_problem",
+           "synthesized", "warn_if_vacuous"]
 
 
 def in_range(param: Param) -> Callable[[str], float]:
@@ -54,6 +58,19 @@ DURATION = Param(None, "simulated time", unit="s", minimum=0.0, exclusive=True,
 DT = Param(None, "integration step", unit="s", minimum=0.0, exclusive=True, maximum=1.0)
 SEED = Param(None, "seed of the random environment", kind="integer", minimum=0,
              maximum=2**32 - 1)
+
+
+def add_duration(p: argparse.ArgumentParser, what: str = "simulated seconds") -> None:
+    """`--duration S` (simulate, demo, campaign)."""
+    p.add_argument("--duration", type=in_range(DURATION), default=60.0, metavar="S",
+                   help=f"{what} ({DURATION.range_text()}, at least one settle_time; "
+                        "default 60)")
+
+
+def add_dt(p: argparse.ArgumentParser, what: str = "integration step in seconds") -> None:
+    """`--dt S` (simulate, campaign)."""
+    p.add_argument("--dt", type=in_range(DT), default=0.01, metavar="S",
+                   help=f"{what} ({DT.range_text()}; default 0.01)")
 
 
 def simulation_problem(duration: float, dt: float, mission: Mission) -> str | None:

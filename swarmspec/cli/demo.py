@@ -7,7 +7,7 @@ from pathlib import Path
 
 from swarmspec import pipeline
 from swarmspec.cli import check, lint, simulate
-from swarmspec.cli.common import EXIT_ERRORS, add_command, load, simulation_problem
+from swarmspec.cli.common import EXIT_ERRORS, add_command, add_duration, load, simulation_problem
 from swarmspec.cli.output import Output
 from swarmspec.codegen import emit
 from swarmspec.diagnostics import summary
@@ -21,7 +21,7 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     p.add_argument("--out", metavar="DIR",
                    help="where to write the run and the figures (default: runs/<mission> in "
                         "the user's swarmspec folder, ~/.cache/swarmspec)")
-    simulate.add_duration(p)
+    add_duration(p)
 
 
 def scenario_for(path: Path) -> Path | None:

@@ -11,10 +11,10 @@ from pathlib import Path
 from swarmspec import locations, pipeline
 from swarmspec.cli.campaign import add_perturb_option, disturbance
 from swarmspec.cli.common import (
-    DT,
-    DURATION,
     SEED,
     add_command,
+    add_dt,
+    add_duration,
     in_range,
     load,
     simulation_problem,
@@ -52,8 +52,7 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     source.add_argument("--random", action="store_true",
                         help="a random environment that respects the assumptions (default)")
     add_duration(p)
-    p.add_argument("--dt", type=in_range(DT), default=0.01, metavar="S",
-                   help=f"integration step in seconds ({DT.range_text()}; default 0.01)")
+    add_dt(p)
     p.add_argument("--seed", type=in_range(SEED), default=0, metavar="N",
                    help="seed of the random environment and of the --perturb noise "
                         f"({SEED.range_text()})")
@@ -65,13 +64,6 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     p.add_argument("--gif", action="store_true", help="write an animation (run.gif)")
     p.add_argument("--format", choices=("text", "json"), default="text",
                    help="text (default) or json (one document, docs/cli-output.schema.json)")
-
-
-def add_duration(p: argparse.ArgumentParser) -> None:
-    """`--duration S`, shared with `demo`."""
-    p.add_argument("--duration", type=in_range(DURATION), default=60.0, metavar="S",
-                   help=f"simulated seconds ({DURATION.range_text()}, at least one "
-                        "settle_time; default 60)")
 
 
 class _Progress(AbstractContextManager["_Progress"]):
