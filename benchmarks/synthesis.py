@@ -483,7 +483,6 @@ def installed(tmp: Path) -> None:
     checkout is an editable install, and the environment may say not to write bytecode,
     which would compile every module from source in every timed run). The bytecode goes
     to a temporary folder, never into the source tree; one untimed check writes it."""
-    ENV.pop("PYTHONDONTWRITEBYTECODE", None)
     os.environ.pop("PYTHONDONTWRITEBYTECODE", None)
     ENV["PYTHONPYCACHEPREFIX"] = str(tmp / "bytecode")
     ENV["SWARMSPEC_HOME"] = str(tmp / "homes")

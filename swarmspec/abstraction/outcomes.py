@@ -5,7 +5,7 @@ controller's QP. `moves.MoveChecker` runs every simulation in the frame of the s
 (that cell at (0, 0)), so an outcome is a function of its key alone (the kind of move, the
 start, the boxes relative to the cell) plus what every key of a mission shares: the
 controller parameters, the formations, the cell size, and the code and libraries that
-simulate. That shared part is the store's fingerprint; each fingerprint has a folder under
+decide it. That shared part is the store's fingerprint; each fingerprint has a folder under
 `locations.home()/cache/feasibility/`. A stored outcome is the very value a new simulation
 would give (floats round-trip through JSON exactly), so a mission checks to the same output
 with or without the store; tests check that.
@@ -43,7 +43,8 @@ MAX_FILES = 256
 MAX_BYTES = 256 * 2**20
 """And at most this much on disk in all (a 16 x 16 map's answers take about 1 MB)."""
 MAX_ENTRIES = 200_000
-"""Outcomes kept per fingerprint (about 20 MB); past that, new ones are not saved."""
+"""Answers kept per section of a fingerprint (about 20 MB); past that, new ones are not
+saved."""
 SWITCH = "SWARMSPEC_FEASIBILITY_STORE"
 
 Key = tuple[object, ...]
@@ -61,7 +62,7 @@ def folder() -> Path:
 
 @cache
 def code_digest() -> str:
-    """The simulating code and libraries, as one hash."""
+    """The deciding code (`CODE`) and the libraries, as one hash."""
     digest = hashlib.sha256(f"{FORMAT} {sys.version_info[:3]}".encode())
     for name in CODE:
         spec = util.find_spec(name)
@@ -79,10 +80,10 @@ def _version(library: str) -> str:
     spec = util.find_spec(library)
     if spec is None or spec.origin is None:
         return "-"
-    folder = Path(spec.origin).parent
+    package = Path(spec.origin).parent
     for name in ("version.py", "__init__.py"):
-        if (folder / name).is_file():
-            return hashlib.sha256((folder / name).read_bytes()).hexdigest()
+        if (package / name).is_file():
+            return hashlib.sha256((package / name).read_bytes()).hexdigest()
     return "-"
 
 
@@ -128,9 +129,10 @@ class OutcomeStore:
         return found
 
     def put(self, section: str, key: Key, value: Stored) -> None:
+        if self.where is None:
+            return
         new = self._new.setdefault(section, {})
-        if self.where is not None and len(new) + len(self._stored.get(section, ())) \
-                < MAX_ENTRIES:
+        if len(new) + len(self._stored.get(section, ())) < MAX_ENTRIES:
             new[_text(key)] = value
 
     def save(self) -> None:
@@ -179,13 +181,13 @@ def _write(path: Path, new: dict[str, Stored]) -> dict[str, Stored]:
 def _trim(where: Path) -> None:
     """Keep the most recently written fingerprints, at most MAX_FILES and MAX_BYTES."""
     sized = []
-    for folder in where.iterdir():
-        if folder.is_dir():
-            files = [p.stat().st_size for p in folder.iterdir()]
-            sized.append((folder.stat().st_mtime_ns, folder.name, folder, sum(files)))
+    for kept in where.iterdir():
+        if kept.is_dir():
+            size = sum(p.stat().st_size for p in kept.iterdir())
+            sized.append((kept.stat().st_mtime_ns, kept.name, kept, size))
     sized.sort(reverse=True)  # newest first
     total = 0
-    for count, (_, _, folder, size) in enumerate(sized):
+    for count, (_, _, kept, size) in enumerate(sized):
         total += size
         if count >= MAX_FILES or (count > 0 and total > MAX_BYTES):
-            shutil.rmtree(folder, ignore_errors=True)
+            shutil.rmtree(kept, ignore_errors=True)
