@@ -84,6 +84,26 @@ class Dfts:
         for f, c, r in zip(*np.nonzero(self.exists), strict=True):
             yield (int(c), int(r)), self.formations[f]
 
+    def edge_kinds(self) -> Iterator[tuple[str, int, int, np.ndarray]]:
+        """Every kind of non-stay edge, with the cells it leaves from: ("moves", f, k, cells)
+        for direction k and ("switches", f, g, cells) for g != f; per formation f, the moves
+        first. `edge_target` says where each goes."""
+        n = len(self.formations)
+        for f in range(n):
+            for k in range(len(DIRECTIONS)):
+                yield "moves", f, k, self.moves[f, k]
+            for g in range(n):
+                if g != f:
+                    yield "switches", f, g, self.switches[f, g]
+
+    @staticmethod
+    def edge_target(kind: str, f: int, k: int) -> tuple[int, int, int]:
+        """(formation, dc, dr) an edge of `edge_kinds`' kind (kind, f, k) leads to."""
+        if kind == "moves":
+            dx, dy = DIRECTIONS[k][1]
+            return f, dx, dy
+        return k, 0, 0
+
     def successors(self, state: State) -> list[tuple[str, State]]:
         """(action, next state) pairs in the fixed order: stay, moves, switches."""
         (c, r), name = state

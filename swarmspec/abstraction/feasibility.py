@@ -86,23 +86,12 @@ class _Moves:
     @staticmethod
     def kinds(d: Dfts) -> list[tuple[str, int, int, np.ndarray]]:
         """(array name, f, d-or-g, cells) for every kind of non-stay move present."""
-        kinds = []
-        n = len(d.formations)
-        for f in range(n):
-            for k in range(len(DIRECTIONS)):
-                kinds.append(("moves", f, k, d.moves[f, k]))
-            for g in range(n):
-                if g != f:
-                    kinds.append(("switches", f, g, d.switches[f, g]))
-        return [k for k in kinds if k[3].any()]
+        return [k for k in d.edge_kinds() if k[3].any()]
 
     @staticmethod
     def ends(d: Dfts, kind: str, f: int, k: int, c: int, r: int) -> Edge:
-        name = d.formations[f]
-        if kind == "moves":
-            dx, dy = DIRECTIONS[k][1]
-            return ((c, r), name), ((c + dx, r + dy), name)
-        return ((c, r), name), ((c, r), d.formations[k])
+        g, dx, dy = d.edge_target(kind, f, k)
+        return ((c, r), d.formations[f]), ((c + dx, r + dy), d.formations[g])
 
 
 def _direction(a: State, b: State) -> tuple[float, float] | None:

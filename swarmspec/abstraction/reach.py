@@ -107,16 +107,11 @@ def _edges(d: Dfts, index: np.ndarray, source: int, seeds: list[int]
     """Every edge of the DFTS as (source, target) flat state indices, and one from
     `source` to each seed (concatenated once: on a 1024 x 1024 map they are 17 million)."""
     src, dst = [np.full(len(seeds), source, dtype=np.int64)], [np.asarray(seeds, np.int64)]
-    for f in range(len(d.formations)):
-        for k, (_, (dx, dy)) in enumerate(DIRECTIONS):
-            cs, rs = np.nonzero(d.moves[f, k])
-            src.append(index[f, cs, rs])
-            dst.append(index[f, cs + dx, rs + dy])
-        for g in range(len(d.formations)):
-            if g != f:
-                cs, rs = np.nonzero(d.switches[f, g])
-                src.append(index[f, cs, rs])
-                dst.append(index[g, cs, rs])
+    for kind, f, k, cells in d.edge_kinds():
+        cs, rs = np.nonzero(cells)
+        g, dx, dy = d.edge_target(kind, f, k)
+        src.append(index[f, cs, rs])
+        dst.append(index[g, cs + dx, rs + dy])
     return np.concatenate(src), np.concatenate(dst)
 
 

@@ -57,17 +57,13 @@ class ExplicitGame:
     def _build_edges(self) -> None:
         d = self.dfts
         src, dst, order = [np.arange(self.S)], [np.arange(self.S)], [np.zeros(self.S, np.int64)]
-        for f in range(len(d.formations)):
-            for k, (_, (dx, dy)) in enumerate(DIRECTIONS):
-                cs, rs = np.nonzero(d.moves[f, k])
-                src.append(self.index[f, cs, rs])
-                dst.append(self.index[f, cs + dx, rs + dy])
-                order.append(np.full(len(cs), 1 + k, np.int64))
-            for g in range(len(d.formations)):
-                cs, rs = np.nonzero(d.switches[f, g])
-                src.append(self.index[f, cs, rs])
-                dst.append(self.index[g, cs, rs])
-                order.append(np.full(len(cs), 1 + len(DIRECTIONS) + g, np.int64))
+        for kind, f, k, cells in d.edge_kinds():  # (a switch f -> f is never an edge)
+            cs, rs = np.nonzero(cells)
+            g, dx, dy = d.edge_target(kind, f, k)
+            src.append(self.index[f, cs, rs])
+            dst.append(self.index[g, cs + dx, rs + dy])
+            code = 1 + k if kind == "moves" else 1 + len(DIRECTIONS) + k
+            order.append(np.full(len(cs), code, np.int64))
         self.e_src = np.concatenate(src)
         self.e_dst = np.concatenate(dst)
         self.e_order = np.concatenate(order)
