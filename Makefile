@@ -3,20 +3,26 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-# omega 0.3.1 needs setuptools<70 to build. pip < 26.2 applies PIP_CONSTRAINT
-# to its isolated build environments; newer pips read PIP_BUILD_CONSTRAINT.
-export PIP_CONSTRAINT := $(CURDIR)/constraints.txt
-export PIP_BUILD_CONSTRAINT := $(CURDIR)/constraints.txt
+# Every dependency, runtime, dev and the optional extras, at exact versions with hashes.
+# `make lock` writes them from pyproject.toml's ranges; nothing else resolves versions.
+LOCK := requirements/lock.txt
+BUILD_LOCK := requirements/build.txt
+LOCK_EXTRAS := --extra dev --extra tulip
+UV_COMPILE = $(BIN)/uv pip compile --quiet --universal --generate-hashes --python-version 3.11 \
+	--custom-compile-command "make lock"
 
-.PHONY: venv demo test lint clean editor-deps
+.PHONY: venv demo test test-fast lint lock clean editor-deps
 
 venv: $(STAMP)
 
-$(STAMP): pyproject.toml constraints.txt
+# The sdists (omega, TuLiP and its helpers) build with the locked setuptools already in
+# the venv (--no-build-isolation), so no build step fetches an unpinned tool either.
+$(STAMP): $(LOCK) $(BUILD_LOCK) pyproject.toml
 	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "error: $(PYTHON) not found; run 'make PYTHON=/path/to/python3.11'"; exit 2; }
 	$(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install --quiet "setuptools<70" wheel
-	$(BIN)/python -m pip install --quiet -e ".[dev]"
+	$(BIN)/python -m pip install --quiet --require-hashes --no-deps -r $(BUILD_LOCK)
+	$(BIN)/python -m pip install --quiet --require-hashes --no-build-isolation -r $(LOCK)
+	$(BIN)/python -m pip install --quiet --no-deps --no-build-isolation -e .
 	@touch $(STAMP)
 
 demo: venv
@@ -25,10 +31,25 @@ demo: venv
 test: venv
 	$(BIN)/python -m pytest
 
+# The inner loop: everything but the tests marked slow (fuzzing, Dask subprocesses, npm,
+# packaging, long closed-loop runs); `make test` runs them all.
+test-fast: venv
+	$(BIN)/python -m pytest -m "not slow"
+
 lint: venv
-	$(BIN)/ruff check swarmspec tests benchmarks
+	$(BIN)/ruff check swarmspec tests benchmarks requirements
 	$(BIN)/lint-imports --no-cache
-	$(BIN)/mypy swarmspec
+	$(BIN)/mypy swarmspec tests
+
+# Refresh the lock on purpose: resolve pyproject.toml's ranges anew, print what changed,
+# then `make venv` installs it. Both files are replaced only once both resolved.
+lock: venv
+	$(UV_COMPILE) constraints.txt -o $(BUILD_LOCK).new
+	$(UV_COMPILE) pyproject.toml $(LOCK_EXTRAS) -c constraints.txt \
+		--build-constraint constraints.txt -o $(LOCK).new
+	$(BIN)/python requirements/lockdiff.py $(BUILD_LOCK) $(BUILD_LOCK).new $(LOCK) $(LOCK).new
+	mv $(BUILD_LOCK).new $(BUILD_LOCK)
+	mv $(LOCK).new $(LOCK)
 
 # The npm packages of the VS Code extension and of its grammar test (tests/test_editors.py
 # installs them itself when they are missing): into editors/vscode/node_modules, ignored by git.

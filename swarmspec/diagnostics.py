@@ -18,6 +18,8 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
+from swarmspec import limits
+
 if TYPE_CHECKING:  # only in annotations: source.py stays free of diagnostics
     from swarmspec.source import SourceFile
 
@@ -193,13 +195,13 @@ CODES: dict[str, str] = {
     # (E002 is not used.)
     "E003": "a block (map, legend, swarm, control) is not closed by 'end'",
     "E004": "a statement ends too early: something is missing at the end of the line",
-    "E005": "an expression is nested too deeply (limit MAX_NESTING)",
+    "E005": f"an expression is nested more than {limits.MAX_NESTING} levels deep",
     "E006": "the file contains a NUL byte: it is not a text file",
     "E007": "a line does not start with a statement keyword",
     "E008": "a parenthesis is opened but never closed",
-    "E009": "the text is larger than the 4 MB limit",
+    "E009": f"the text is larger than the {limits.MAX_FILE_BYTES // 2**20} MB limit",
     "E010": "the file is empty or holds only comments",
-    "E011": "more than MAX_TOKENS words and symbols outside the map",
+    "E011": f"more than {limits.MAX_TOKENS:,} words and symbols outside the map",
     # E1xx: statements and blocks
     "E101": "a required statement or block is missing",
     "E102": "a statement that may appear once appears twice",
@@ -219,9 +221,12 @@ CODES: dict[str, str] = {
     "E210": "an enumerated input used as a bool",
     "E211": "a define or region defined in terms of itself",
     "E212": "an input's initial value is not one of its values",
-    "E213": "defines using defines (or regions using regions) more than 50 levels deep",
-    "E214": "a formula larger than MAX_EXPANDED_SIZE once its defines are expanded",
-    "E215": "a game above MAX_GAME_STATES, or an input with more than MAX_INPUT_VALUES values",
+    "E213": ("defines using defines (or regions using regions) more than "
+             f"{limits.MAX_DEFINE_DEPTH} levels deep"),
+    "E214": (f"a formula of more than {limits.MAX_EXPANDED_SIZE:,} operators and atoms once "
+             "its defines are expanded"),
+    "E215": (f"a game of more than {limits.MAX_GAME_STATES:,} abstract states, or an input with "
+             f"more than {limits.MAX_INPUT_VALUES:,} values"),
     "W201": "an enumerated input with a single value",
     # E3xx: workspace, map and legend
     "E301": "a map row of the wrong width",
@@ -229,10 +234,10 @@ CODES: dict[str, str] = {
     "E303": "a map glyph that is not in the legend",
     "E304": "a cell outside the grid",
     "E305": "a workspace size that is not positive",
-    "E306": "a grid larger than MAX_CELLS cells",
+    "E306": f"a grid of more than {limits.MAX_CELLS:,} cells",
     "E307": "an invalid legend glyph",
     "E308": "a glyph given twice in the legend",
-    "E309": "a cell size outside MIN_CELL_SIZE..MAX_CELL_SIZE metres",
+    "E309": f"a cell size outside {limits.MIN_CELL_SIZE:g}..{limits.MAX_CELL_SIZE:g} metres",
     "W301": "a legend glyph that does not appear in the map",
     # E4xx: swarm, formations and numbers
     "E401": "a formation with the wrong number of offsets",
@@ -240,7 +245,8 @@ CODES: dict[str, str] = {
     "E404": "a parameter out of range",
     "E405": "a number too large to be represented",
     "E406": "a whole number expected",
-    "E410": "a formation reaching farther than MAX_FORMATION_EXTENT cells from its centroid",
+    "E410": ("a formation reaching farther than "
+             f"{limits.MAX_FORMATION_EXTENT} cells from its centroid"),
     "E407": "a goal_tolerance that lets the centroid 'reach' a cell from outside it",
     "W401": "'separation' smaller than two robot radii",
     "W402": "formation offsets that are not centred on the centroid",

@@ -10,7 +10,8 @@ from __future__ import annotations
 import operator
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, replace
-from typing import Generic, TypeVar
+from enum import Enum
+from typing import Generic, TypeVar, cast
 
 from swarmspec.diagnostics import Span
 
@@ -157,7 +158,11 @@ BOOLEAN: Algebra[bool] = Algebra(bool, operator.not_, lambda a, b: a and b,
 
 def bitwise(const: Callable[[bool], T], iff: Callable[[T, T], T]) -> Algebra[T]:
     """An algebra whose values have `~`, `&` and `|` (numpy boolean arrays, BDDs)."""
-    return Algebra(const, operator.invert, operator.and_, operator.or_, iff)
+    # operator's typeshed signatures speak of its own protocols, not of T
+    not_ = cast(Callable[[T], T], operator.invert)
+    and_ = cast(Callable[[T, T], T], operator.and_)
+    or_ = cast(Callable[[T, T], T], operator.or_)
+    return Algebra(const, not_, and_, or_, iff)
 
 
 def fold(f: Formula, leaf: Callable[[Atom | Compare, bool], T], algebra: Algebra[T],
@@ -203,32 +208,113 @@ def atoms(f: Formula) -> Iterator[Atom | Compare]:
             yield n
 
 
-_BINARY_SYMBOL = {And: "&", Or: "|", Implies: "->", Iff: "<->"}
-_PRECEDENCE = {Iff: 1, Implies: 2, Or: 3, And: 4}
+# --- the operator table --------------------------------------------------------------------
+# How each operator is spelled and how tightly it binds: the printer below and the parser's
+# pre-parse nesting scan (frontend/parser/recovery.py) read it; tests/test_parse.py checks
+# it against grammars/swarm.lark, which is what the parser actually accepts.
+
+Operation = Not | And | Or | Implies | Iff | Next | Always | Eventually
+"""The formula nodes that are operators (the others are leaves)."""
+
+
+class Fixity(Enum):
+    PREFIX = "prefix"
+    LEFT = "infix, left-associative"
+    """`a & b & c` is `(a & b) & c`."""
+    RIGHT = "infix, right-associative"
+    """`a -> b -> c` is `a -> (b -> c)`."""
+
+
+FORMULA = 0
+"""The precedence of a whole formula (the grammar's `?formula`): what parentheses hold, and
+what `always` and `eventually` take as their operand."""
+
+
+@dataclass(frozen=True)
+class Operator:
+    node: type[Operation]
+    spellings: tuple[str, ...]
+    """Every spelling the grammar accepts, the canonical one (the printer's) first."""
+    precedence: int
+    """The grammar level the operator stands at, loosest (1) to tightest: higher binds
+    tighter."""
+    fixity: Fixity
+    takes_rest: bool = False
+    """(Prefix operators) The operand is the whole rest of the formula, not just the next
+    operand: `always a -> b` is `always (a -> b)`."""
+
+    @property
+    def canonical(self) -> str:
+        return self.spellings[0]
+
+    @property
+    def aliases(self) -> tuple[str, ...]:
+        return self.spellings[1:]
+
+    @property
+    def arity(self) -> int:
+        return 1 if self.fixity is Fixity.PREFIX else 2
+
+    @property
+    def operand_precedence(self) -> int:
+        """(Prefix operators) The level the operand is parsed at."""
+        return FORMULA if self.takes_rest else self.precedence
+
+    @property
+    def binding(self) -> int:
+        """How tightly an expression under this operator holds together as another one's
+        operand: a prefix operator taking the rest of the formula binds as loosely as that."""
+        return self.operand_precedence if self.fixity is Fixity.PREFIX else self.precedence
+
+
+OPERATORS: tuple[Operator, ...] = (
+    Operator(Iff, ("<->",), 1, Fixity.LEFT),
+    Operator(Implies, ("->",), 2, Fixity.RIGHT),
+    Operator(Or, ("|", "or"), 3, Fixity.LEFT),
+    Operator(And, ("&", "and"), 4, Fixity.LEFT),
+    Operator(Not, ("!", "not"), 5, Fixity.PREFIX),
+    Operator(Next, ("next", "X"), 5, Fixity.PREFIX),
+    Operator(Always, ("always", "[]", "G"), 5, Fixity.PREFIX, takes_rest=True),
+    Operator(Eventually, ("eventually", "<>", "F"), 5, Fixity.PREFIX, takes_rest=True),
+)
+"""Every operator of the formula language, loosest first."""
+
+OPERATOR: dict[type[Formula], Operator] = {op.node: op for op in OPERATORS}
+
+PRIMARY = max(op.precedence for op in OPERATORS) + 1
+"""The precedence of a leaf (atom, comparison, constant) or a parenthesized formula."""
+
+COMPARISONS: tuple[str, ...] = ("==", "!=")
+"""The spellings of `Compare.op`."""
+
+CONSTANTS: dict[bool, str] = {True: "true", False: "false"}
+"""The spellings of `Const.value`."""
 
 
 def to_text(f: Formula) -> str:
-    """Canonical, fully readable text of a formula (used in messages and docs)."""
+    """Canonical, fully readable text of a formula (used in messages and docs); it parses
+    back to the same formula."""
     if isinstance(f, Const):
-        return "true" if f.value else "false"
+        return CONSTANTS[f.value]
     if isinstance(f, Atom):
         return f.name
     if isinstance(f, Compare):
         return f"{f.name} {f.op} {f.value}"
-    if isinstance(f, Not):
-        return "!" + _wrap(f.operand, 5)
-    if isinstance(f, Next):
-        return "next " + _wrap(f.operand, 5)
-    if isinstance(f, Always):
-        return "always " + _wrap(f.operand, 0)
-    if isinstance(f, Eventually):
-        return "eventually " + _wrap(f.operand, 0)
-    prec = _PRECEDENCE[type(f)]
-    symbol = _BINARY_SYMBOL[type(f)]
-    return f"{_wrap(f.left, prec + 1)} {symbol} {_wrap(f.right, prec)}"
+    op = OPERATOR[type(f)]
+    if isinstance(f, Unary):
+        word = op.canonical
+        space = " " if word[-1].isalnum() else ""  # `!a`, `next a`
+        return f"{word}{space}{_wrap(f.operand, op.operand_precedence)}"
+    # A chain of one level keeps its parentheses, `(a & b) & c`, except along a right-
+    # associative operator (`a -> b -> c`); the right operand of a left-associative one must
+    # keep them, or `a & (b & c)` would read back as `(a & b) & c`.
+    right = op.precedence if op.fixity is Fixity.RIGHT else op.precedence + 1
+    return f"{_wrap(f.left, op.precedence + 1)} {op.canonical} {_wrap(f.right, right)}"
 
 
 def _wrap(f: Formula, min_prec: int) -> str:
+    """`f` as an operand that must bind at least as tightly as `min_prec`."""
     text = to_text(f)
-    prec = _PRECEDENCE.get(type(f), 5 if not isinstance(f, (Always, Eventually)) else 0)
-    return f"({text})" if prec < min_prec else text
+    op = OPERATOR.get(type(f))
+    binding = PRIMARY if op is None else op.binding
+    return f"({text})" if binding < min_prec else text

@@ -1,7 +1,8 @@
-"""The numeric limits of swarmspec's input, in one place.
+"""The numeric limits of swarmspec, in one place.
 
-Each limit keeps absurd input cheap and every later stage safe from deep
-recursion; docs/diagnostics.md lists them with the diagnostic each one raises.
+Limits of the input keep absurd missions cheap and every later stage safe from deep
+recursion (docs/diagnostics.md lists them with the diagnostic each one raises, its text read
+from here); the others bound a search, an analysis or a listing.
 Standard library only, and nothing from swarmspec: every module may import it.
 """
 
@@ -77,3 +78,41 @@ record keeps every step's positions and velocities."""
 
 MAX_TRUTH_TABLE_ATOMS = 12
 """Most atoms lint enumerates a truth table over; a larger guarantee is not checked."""
+
+MAX_GRID_POINTS = 1000
+"""Most points a campaign's --perturb grid may have."""
+
+MAX_START_CELLS = 64
+"""W707 asks whether the start meets every liveness guarantee only for starts this small."""
+
+MAX_SEARCHED_SETTLE_TIME = 120.0
+"""Longest settle_time the settle-time explanation tries: every try simulates the move for
+that long, at the QP's step (a fuzzed mission at 0.0009 m/s needed 963 s, and `check` took 96 s)."""
+
+MAX_GOAL_VALUATIONS = 4096
+"""A goal is evaluated once per valuation of the inputs it mentions, up to this many."""
+
+MAX_MAP_COLUMNS = 40
+"""Widest map `play` draws (beyond, the state is still named)."""
+
+MAX_LISTED = 32
+"""Input valuations `play` lists per turn; beyond, type them as NAME=VALUE ..."""
+
+MAX_FINDINGS_PER_CHECK = 25
+"""Findings the monitor reports per check before it only counts them."""
+
+MAX_MINIMIZED = 64
+"""Up to this many assumptions an E610 or W711 message names a minimal set (one game per
+assumption); beyond, all of them."""
+
+MAX_PROBLEMS = 10
+"""Most problems one scenario file's error lists."""
+
+MAX_JSON_DEPTH = 32
+"""Deepest nesting of lists and objects read (a scenario needs 4): checked before parsing,
+as the C parser's recursion is only bounded by the interpreter's limit, which the TuLiP back
+end raises."""
+
+PLAY_LIMIT = 100_000
+"""Steps after which the counter-play's `unroll` gives up (a lasso is always found well
+before on real maps)."""

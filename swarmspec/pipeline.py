@@ -105,7 +105,7 @@ def lint_file(path: str | Path) -> Checked:
     return lint_source(read_source(path))
 
 
-def synthesize(checked: Checked, backend: str = "omega", cross_check: bool = True,
+def synthesize(checked: Checked, backend: str = "bdd", cross_check: bool = True,
                progress: Progress | None = None) -> SynthesisResult:
     """The QP feasibility stage on the checked mission's DFTS, then GR(1) synthesis, then the
     paper's loop: drop the moves the strategy uses that fail from their worst-case starts and
@@ -114,7 +114,7 @@ def synthesize(checked: Checked, backend: str = "omega", cross_check: bool = Tru
     return synthesize_abstraction(checked, backend, cross_check, progress)[1]
 
 
-def synthesize_abstraction(checked: Checked, backend: str = "omega", cross_check: bool = True,
+def synthesize_abstraction(checked: Checked, backend: str = "bdd", cross_check: bool = True,
                            progress: Progress | None = None
                            ) -> tuple[Abstraction, SynthesisResult]:
     """`synthesize`, with the abstraction it ended on (the geometric DFTS, the pruned one and
@@ -158,7 +158,7 @@ class Explained:
     reason."""
 
 
-def explain(checked: Checked, backend: str = "omega", progress: Progress | None = None
+def explain(checked: Checked, backend: str = "bdd", progress: Progress | None = None
             ) -> Explained:
     """Synthesize; when unrealizable, the reason class, the cores and a counter-play
     (`synthesis.reasons`)."""
@@ -170,12 +170,12 @@ def diagnose(checked: Checked, final: Abstraction, result: SynthesisResult,
              progress: Progress | None = None) -> Explained:
     """The diagnosis of an unrealizable `result` on the abstraction it ended on."""
     from swarmspec.abstraction import pruning
-    from swarmspec.synthesis import reasons
+    from swarmspec.synthesis import BACKENDS, reasons
 
     mission = checked.mission
     assert mission is not None
     why = result.explanation
-    if result.realizable or why is None or result.backend == "tulip":
+    if result.realizable or why is None or not BACKENDS[result.backend].explains:
         return Explained(result, final, None)
     if progress is not None:
         progress("explain", "counter-strategy")

@@ -3,7 +3,7 @@
 Files in a run directory:
   trajectory.npz  arrays `times` (T,), `positions` (T, r, 2), `velocities` (T, r, 2),
                   `target_cells` (T, 2), `target_formations` (T,), `valuations` (T,),
-                  `qp_modes` (T,): what each control step was, an index into `QP_MODES`
+                  `qp_modes` (T,): what each control step was, a code of `controller.program.QpMode`
   trajectory.csv  the same, one row per sample, inputs by name
   word.jsonl      one letter of the abstract word per line (see `Letter`)
   run.json        metadata: mission, dt, formation and input names, valuations, counters
@@ -19,13 +19,9 @@ from typing import Any
 
 import numpy as np
 
+from swarmspec.controller.program import QP_MODES as QP_MODES
 from swarmspec.formula import Value
 from swarmspec.mission import Cell
-
-QP_MODES = ("certified", "uncertified", "fallback", "stop")
-"""Codes of `Run.qp_modes`: the QP under its fixed-time certificate (delta1 <= 0), the QP
-without it, the safety fallback, a stop (u = 0). The generated controller numbers its steps
-the same way (`controller.runtime.QP_MODES`)."""
 
 
 @dataclass(frozen=True)

@@ -13,7 +13,8 @@ from typing import Any
 
 from swarmspec import pipeline, synthesis
 from swarmspec.abstraction import feasibility
-from swarmspec.abstraction.feasibility import Edge, Pruned
+from swarmspec.abstraction.feasibility import Pruned
+from swarmspec.controller.program import Edge
 from swarmspec.source import SourceFile
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -69,7 +70,7 @@ def record(text: str, name: str) -> dict[str, Any]:
     assert mission is not None, f"{name} has errors"
     first = feasibility.abstract(mission, checked.dfts)
     final, result = feasibility.refine(first, lambda a: synthesis.synthesize(
-        mission, "omega", False, a))
+        mission, "bdd", False, a))
     return {"mission": name, "pruned": _dropped(first.pruned),
             "reshuffled": first.pruned.reshuffled, "recovered": first.pruned.recovered,
             "verified": _dropped(final.pruned, frozenset(first.pruned.edges)),

@@ -90,13 +90,16 @@ def random_mission_text(seed: int) -> str:
         q = _state_formula(rng, state_atoms, [], 1)
         clauses.append(f"guarantee always ({p} -> next {q})")
     for _ in range(rng.randint(1, 3)):
-        goal = _state_formula(rng, state_atoms, input_atoms)
-        clauses.append(f"guarantee always eventually {goal}")
+        liveness = _state_formula(rng, state_atoms, input_atoms)
+        clauses.append(f"guarantee always eventually {liveness}")
     if rng.random() < 0.15:
         clauses.append(f"guarantee {_state_formula(rng, state_atoms, input_atoms, 1)}")
     if rng.random() < 0.15 and input_atoms:
         clauses.append(f"assume {_state_formula(rng, [], input_atoms, 1)}")
-    legend = ["  H = home"] + (["  G = goal"] if goal != home else [])
+    # G is in the legend even when the goal is the home cell (and no cell shows G): this
+    # line used to test the last liveness formula, which the loop above had stored in
+    # `goal`, against `home`, and a formula never equals a cell
+    legend = ["  H = home", "  G = goal"]
     form_lines = [f"formation {f} = {FORMATIONS[f]}" for f in forms]
     return "\n".join([
         f"mission random_{seed}",

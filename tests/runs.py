@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from swarmspec.formula import Value
 from swarmspec.frontend import load, load_text
 from swarmspec.mission import Mission
 from swarmspec.record import Letter, Run
@@ -26,10 +27,10 @@ from swarmspec.simulation.simulate import propositions
 ROOT = Path(__file__).resolve().parent.parent
 PAPER = ROOT / "specs" / "contract_example.swarm"  # the map these hand-made runs follow
 
-Step = tuple[tuple[int, int], str, dict[str, object]]
+Step = tuple[tuple[int, int], str, dict[str, Value]]
 
-ON = {"battery": True}
-OFF = {"battery": False}
+ON: dict[str, Value] = {"battery": True}
+OFF: dict[str, Value] = {"battery": False}
 
 GOOD_STEPS: list[Step] = [
     ((0, 0), "vertical", ON),      # 0: start at home
@@ -75,7 +76,8 @@ def _polyline(points: Sequence[Sequence[float]], s: float) -> np.ndarray:
     n = len(points) - 1
     k = min(int(s * n), n - 1)
     u = s * n - k
-    return (1 - u) * np.asarray(points[k]) + u * np.asarray(points[k + 1])
+    point: np.ndarray = (1 - u) * np.asarray(points[k]) + u * np.asarray(points[k + 1])
+    return point
 
 
 _H = [(-0.35, 0.0), (0.0, 0.0), (0.35, 0.0)]
@@ -108,7 +110,8 @@ def morph(a: np.ndarray, b: np.ndarray) -> Callable[[float], np.ndarray]:
     if angle is not None:
         def rotate(s: float) -> np.ndarray:
             c, sn = math.cos(angle * s), math.sin(angle * s)
-            return a @ np.array([[c, sn], [-sn, c]])
+            turned: np.ndarray = a @ np.array([[c, sn], [-sn, c]])
+            return turned
         return rotate
     if np.allclose(a, _H) and np.allclose(b, _T):
         return lambda s: _staged(s, False)

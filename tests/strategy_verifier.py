@@ -24,7 +24,7 @@ the strategy is correct):
 from __future__ import annotations
 
 import itertools
-from typing import Any
+from collections.abc import Mapping
 
 import networkx as nx
 
@@ -36,8 +36,8 @@ from swarmspec.synthesis.strategy import NOT_ADMISSIBLE, Strategy
 State = tuple[tuple[int, int], str]
 
 
-def holds(f: fm.Formula, mission: Mission, state: State, values: dict[str, Any],
-          nstate: State | None = None, nvalues: dict[str, Any] | None = None) -> bool:
+def holds(f: fm.Formula, mission: Mission, state: State, values: Mapping[str, fm.Value],
+          nstate: State | None = None, nvalues: Mapping[str, fm.Value] | None = None) -> bool:
     """Truth of a clause body; `next` switches to (nstate, nvalues)."""
     if isinstance(f, fm.Const):
         return f.value
@@ -86,7 +86,7 @@ def verify(mission: Mission, strategy: Strategy, max_problems: int = 10) -> list
 
     # initial nodes
     f0 = mission.start.formation
-    pairs: list[tuple[int, Any]] = []
+    pairs: list[tuple[int, tuple[int, ...]]] = []
     for cell in mission.start.cells:
         for v in valuations:
             values = vals[v]
@@ -140,7 +140,7 @@ def verify(mission: Mission, strategy: Strategy, max_problems: int = 10) -> list
             return problems
 
     # liveness
-    def true_at(f: fm.Formula, pair: tuple[int, Any]) -> bool:
+    def true_at(f: fm.Formula, pair: tuple[int, tuple[int, ...]]) -> bool:
         return holds(f, mission, strategy.outputs[pair[0]], vals[pair[1]])
 
     env_sets = [{p for p in graph if true_at(j, p)} for j in env_live]
@@ -171,7 +171,7 @@ def verify_walks(mission: Mission, strategy: Strategy, walks: int = 20, steps: i
     env_safety = [c.body for c in mission.assumptions if c.kind is ClauseKind.SAFETY]
     sys_safety = [c.body for c in mission.guarantees if c.kind is ClauseKind.SAFETY]
 
-    def values(v: tuple[int, ...]) -> dict[str, Any]:
+    def values(v: tuple[int, ...]) -> dict[str, fm.Value]:
         return dict(zip(names, (d[k] for d, k in zip(domains, v, strict=True)), strict=True))
 
     for _ in range(walks):

@@ -18,10 +18,10 @@ from swarmspec.cli.check import ProgressLine
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def test_check_paper_case_realizable(capsys):
+def test_check_paper_case_realizable(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["check", "specs/paper_case.swarm"]) == 0
     out = capsys.readouterr().out
-    assert "specs/paper_case.swarm: realizable (omega back end)" in out
+    assert "specs/paper_case.swarm: realizable (bdd back end)" in out
     # the authors' map, no `only` rule: horizon fits all 20 free cells, vertical the 12 not
     # under an obstacle or the top edge, the triangle the 2 beside the goal; all 140
     # geometric edges: the controller carries every one out from its worst-case starts
@@ -39,7 +39,8 @@ def test_check_paper_case_realizable(capsys):
     ("forbidden_formation", 34, "guarantee always eventually (goal & triangle)"),
     ("battery_drain", 38, "guarantee always eventually (goal & battery)"),
 ])
-def test_check_unrealizable_names_culprit(capsys, name, line, text):
+def test_check_unrealizable_names_culprit(capsys: pytest.CaptureFixture[str], name: str, line: int,
+                                          text: str) -> None:
     path = f"specs/unrealizable/{name}.swarm"
     assert main(["check", path]) == 1
     out = capsys.readouterr().out
@@ -48,7 +49,7 @@ def test_check_unrealizable_names_culprit(capsys, name, line, text):
     assert f"    {path}:{line}:1: {text}\n" in out
 
 
-def test_check_json(capsys):
+def test_check_json(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["check", "--format", "json", "specs/unrealizable/walled_goal.swarm"]) == 1
     document = json.loads(capsys.readouterr().out)  # one document (tests/test_cli_json.py)
     report = document["result"]
@@ -59,16 +60,16 @@ def test_check_json(capsys):
         "text": "always eventually goal"}]
 
 
-def test_check_tulip_backend(capsys):
+def test_check_tulip_backend(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["check", "--backend", "tulip", "specs/paper_case.swarm"]) == 0
     assert "realizable (tulip back end)" in capsys.readouterr().out
 
 
-def test_check_missing_file(capsys):
+def test_check_missing_file(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["check", "no/such/file.swarm"]) == 2
 
 
-def test_graph_dfts_json_is_stable(capsys):
+def test_graph_dfts_json_is_stable(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["graph", "specs/paper_case.swarm", "--what", "dfts", "--format", "json"]) == 0
     first = capsys.readouterr().out
     assert main(["graph", "specs/paper_case.swarm", "--what", "dfts", "--format", "json"]) == 0
@@ -79,7 +80,7 @@ def test_graph_dfts_json_is_stable(capsys):
                                  "center": [0.5, 0.5], "labels": ["home", "horizon"]}
 
 
-def test_graph_strategy_dot(capsys, tmp_path):
+def test_graph_strategy_dot(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
     out = tmp_path / "s.dot"
     assert main(["graph", "specs/paper_case.swarm", "--what", "strategy", "-o", str(out)]) == 0
     text = out.read_text()
@@ -88,11 +89,12 @@ def test_graph_strategy_dot(capsys, tmp_path):
     assert "n1 -> n2 [label=\"battery=False & battery'=False | battery=True\"];" in text
 
 
-def test_graph_strategy_of_unrealizable(capsys):
+def test_graph_strategy_of_unrealizable(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["graph", "specs/unrealizable/walled_goal.swarm", "--what", "strategy"]) == 1
 
 
-def test_check_says_when_dropped_moves_are_the_cause(capsys, tmp_path):
+def test_check_says_when_dropped_moves_are_the_cause(capsys: pytest.CaptureFixture[str],
+                                                     tmp_path: Path) -> None:
     """Issue 10: an unrealizable verdict caused by the feasibility stage names the goal the
     start lost, the reason (too slow), the settle_time the moves need, and the fix."""
     text = (ROOT / "specs" / "warehouse_2m.swarm").read_text("utf-8")
@@ -111,7 +113,8 @@ def test_check_says_when_dropped_moves_are_the_cause(capsys, tmp_path):
     assert data["pruned_moves"] > 0
 
 
-def test_check_json_reports_stages_memory_and_the_cross_check(capsys):
+def test_check_json_reports_stages_memory_and_the_cross_check(capsys: pytest.CaptureFixture[str]
+                                                             ) -> None:
     assert main(["check", "--format", "json", "specs/paper_case.swarm"]) == 0
     report = json.loads(capsys.readouterr().out)["result"]
     assert set(report["timings"]) == {"front end", "dfts", "qp feasibility", "verify",
@@ -122,7 +125,7 @@ def test_check_json_reports_stages_memory_and_the_cross_check(capsys):
     assert report["cross_check"] == "agreed"
 
 
-def test_check_says_when_it_skipped_the_cross_check(capsys):
+def test_check_says_when_it_skipped_the_cross_check(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["check", "specs/paper_signals.swarm"]) == 0
     out = capsys.readouterr().out
     assert ("cross-check with the explicit game: skipped: the explicit game would have "
@@ -134,7 +137,7 @@ class _Terminal(io.StringIO):
         return True
 
 
-def test_progress_is_shown_on_a_terminal_and_erased():
+def test_progress_is_shown_on_a_terminal_and_erased() -> None:
     stream = _Terminal()
     with ProgressLine(stream, delay=0.0, every=0.01) as progress:
         progress("fixpoint", "iteration 1, goal 2 of 2, layer 40")
@@ -144,7 +147,7 @@ def test_progress_is_shown_on_a_terminal_and_erased():
     assert text.endswith("\r")  # the line is blanked at the end
 
 
-def test_no_progress_off_a_terminal_or_on_short_runs():
+def test_no_progress_off_a_terminal_or_on_short_runs() -> None:
     for stream, delay in ((io.StringIO(), 0.0), (_Terminal(), 60.0)):
         with ProgressLine(stream, delay=delay, every=0.01) as progress:
             progress("fixpoint", "layer 1")
@@ -152,7 +155,7 @@ def test_no_progress_off_a_terminal_or_on_short_runs():
         assert stream.getvalue() == ""
 
 
-def test_check_imports_only_what_it_needs():
+def test_check_imports_only_what_it_needs() -> None:
     """No code generator, plotting, TuLiP, omega or networkx in `check` (start-up time).
     scipy it needs: the feasibility stage assigns robots to formation slots with scipy's
     linear_sum_assignment, as the controller does (issue 11), once a switch re-shuffles."""
@@ -165,7 +168,8 @@ def test_check_imports_only_what_it_needs():
     assert out.strip().splitlines()[-1] == "[]"
 
 
-def test_explicit_back_end_refuses_a_game_it_would_have_to_list(capsys):
+def test_explicit_back_end_refuses_a_game_it_would_have_to_list(capsys: pytest.CaptureFixture[str]
+                                                               ) -> None:
     assert main(["check", "--backend", "explicit", "specs/paper_signals.swarm"]) == 2
     err = capsys.readouterr().err
     assert ("error: the explicit back end cannot run: the explicit game would have "

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import jsonschema
 import pytest
+from goldens import assert_golden
 
 from swarmspec.codegen import render as codegen
 from swarmspec.codegen.emit import ModuleNameError, check_module_name, default_module_name
@@ -50,12 +51,7 @@ def test_compiling_twice_gives_identical_text(paper: tuple[Mission, Strategy]) -
 
 def test_paper_module_matches_golden(paper: tuple[Mission, Strategy],
                                      update_goldens: bool) -> None:
-    text = render(*paper)
-    if update_goldens or not GOLDEN.exists():
-        GOLDEN.parent.mkdir(parents=True, exist_ok=True)
-        GOLDEN.write_text(text, encoding="utf-8")
-    assert text == GOLDEN.read_text(encoding="utf-8"), \
-        "generated module changed: review the diff, then run pytest --update-goldens"
+    assert_golden(GOLDEN, render(*paper), update_goldens, "generated module")
 
 
 def test_module_embeds_the_library_code_verbatim(paper: tuple[Mission, Strategy]) -> None:
@@ -71,7 +67,7 @@ def test_embedded_library_code_imports_nothing_else() -> None:
     for path in codegen.EMBEDDED:
         for node in codegen.embedded_source(path).imports:
             modules = [a.name for a in node.names] if not hasattr(node, "module") or \
-                node.module is None else [node.module]  # type: ignore[union-attr]
+                node.module is None else [node.module]
             for module in modules:
                 top = module.split(".")[0]
                 assert top in sys.stdlib_module_names or top in allowed, (path, module)
@@ -174,9 +170,11 @@ def test_hostile_names_stay_inert_strings(tmp_path: Path) -> None:
     namespace: dict[str, object] = {}
     exec(compile(text, str(out), "exec"), namespace)  # noqa: S102 - our own generated code
     assert namespace["SOURCE_FILE"] == source
-    formations = namespace["MISSION"]["formations"]  # type: ignore[index]
+    mission_literal = namespace["MISSION"]
+    assert isinstance(mission_literal, dict)
+    formations = mission_literal["formations"]
     assert set(formations) == {"def", "lambda"}
-    assert namespace["MISSION"]["inputs"]["import"] == ["yield", "__class__", "exec"]  # type: ignore[index]
+    assert mission_literal["inputs"]["import"] == ["yield", "__class__", "exec"]
     assert run_isolated(tmp_path, "class_mission",
                         {"import": "yield", "True_": True}).startswith("ok")
 

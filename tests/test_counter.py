@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from goldens import assert_golden
 
 from swarmspec import pipeline
 from swarmspec.synthesis import bdd_game
@@ -47,10 +48,8 @@ def test_reason_class_and_core(path: Path, update_goldens: bool) -> None:
     explained = _explained(path)
     got = _summary(explained)
     golden = GOLDEN / f"{path.stem}.json"
-    if update_goldens:
-        golden.parent.mkdir(parents=True, exist_ok=True)
-        golden.write_text(json.dumps(got, indent=1, sort_keys=True) + "\n", "utf-8")
-    assert got == json.loads(golden.read_text("utf-8"))
+    assert_golden(golden, json.dumps(got, indent=1, sort_keys=True) + "\n", update_goldens,
+                  "reason class and core")
     d = explained.diagnosis
     assert d is not None
     if d.reason.kind != "initial" or d.play is not None:

@@ -16,6 +16,7 @@ import re
 from pathlib import Path
 
 import pytest
+from goldens import assert_golden
 
 from swarmspec.cli import main
 from swarmspec.diagnostics import (
@@ -161,10 +162,7 @@ def rendered(name: str) -> str:
 def test_golden(name: str, repo_root: Path, update_goldens: bool) -> None:
     actual = rendered(name)
     expected_path = GOLDEN / name.replace(".swarm", ".expected")
-    if update_goldens:
-        expected_path.write_text(actual, encoding="utf-8")
-    assert expected_path.exists(), f"run pytest --update-goldens to create {expected_path.name}"
-    assert actual == expected_path.read_text("utf-8")
+    assert_golden(expected_path, actual, update_goldens, "diagnostics")
     code = name[:4]
     assert f"[{code}]" in actual, f"{name} does not produce {code}"
 

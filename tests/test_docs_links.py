@@ -1,4 +1,5 @@
-"""Every relative link in README.md and docs/*.md points at a file of this repository."""
+"""README.md and docs/*.md: every relative link points at a file of this repository, and
+the README's layout names every module."""
 
 from __future__ import annotations
 
@@ -19,3 +20,16 @@ def test_relative_links_stay_inside_the_repository_and_exist() -> None:
             if not path.is_relative_to(ROOT) or not path.exists():
                 dead.append(f"{page.relative_to(ROOT)}: {target}")
     assert dead == []
+
+
+def test_the_readme_layout_names_every_module() -> None:
+    """The README's layout block names each module of the package (a new one must be
+    placed there, with what it is for)."""
+    readme = (ROOT / "README.md").read_text("utf-8")
+    start = readme.index("```\nswarmspec/\n")
+    layout = readme[start:readme.index("```\n", start + 4)]
+    words = set(re.findall(r"[A-Za-z_][A-Za-z0-9_]*", layout))
+    modules = sorted(p.relative_to(ROOT).as_posix()
+                     for p in (ROOT / "swarmspec").rglob("*.py") if p.name != "__init__.py")
+    missing = [m for m in modules if Path(m).stem not in words]
+    assert missing == [], f"README.md's layout leaves out {missing}"

@@ -218,4 +218,5 @@ def test_the_shaft_goal_of_issue_11_runs_clean_with_re_shuffled_robots(tmp_path:
     pairs = [(a, b) for a, b in zip(run.word, run.word[1:], strict=False)
              if a.formation == "triangle" and b.formation == "vertical"]
     assert pairs and all(a.assignment and b.assignment for a, b in pairs)
-    assert all(b.assignment[a.assignment.index(0)] == 2 for a, b in pairs)
+    assert all(b.assignment[a.assignment.index(0)] == 2 for a, b in pairs
+               if a.assignment is not None and b.assignment is not None)  # all, as above

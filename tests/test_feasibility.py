@@ -10,6 +10,7 @@ from pathlib import Path
 import feasibility_record
 import numpy as np
 import pytest
+from goldens import assert_golden
 from missions import random_mission_text, random_missions
 
 from swarmspec import monitor, pipeline
@@ -296,11 +297,7 @@ def test_the_stage_decides_as_before_it_was_made_faster(name: str, text: str,
     and the verdict, as recorded in tests/golden/feasibility/ before the stage's caches."""
     path = GOLDEN / f"{name.removesuffix('.swarm')}.json"
     got = feasibility_record.dump(feasibility_record.record(text, name))
-    if update_goldens or not path.exists():
-        path.write_text(got, "utf-8")
-    assert got == path.read_text("utf-8"), \
-        f"{name}: the feasibility stage decides differently: review the diff, then run " \
-        "pytest --update-goldens"
+    assert_golden(path, got, update_goldens, f"{name}: the feasibility stage's decisions")
 
 
 def test_the_stage_uses_scipys_assignment_without_importing_scipy_optimize() -> None:

@@ -4,6 +4,7 @@ omega's Streett-game solver on the same BDDs."""
 from __future__ import annotations
 
 import itertools
+from typing import Any
 
 import numpy as np
 import pytest
@@ -11,15 +12,18 @@ from missions import random_missions
 
 from swarmspec.abstraction import dfts
 from swarmspec.frontend import load, load_text
+from swarmspec.mission import Mission
 from swarmspec.synthesis import bdd_game as game
 from swarmspec.synthesis import fixpoint
 
 
-def paper():
-    return load("specs/paper_case.swarm").mission
+def paper() -> Mission:
+    m = load("specs/paper_case.swarm").mission
+    assert m is not None
+    return m
 
 
-def test_bitmap_bdd_matches_table():
+def test_bitmap_bdd_matches_table() -> None:
     m = paper()
     space = game.Space(m)
     rng = np.random.default_rng(0)
@@ -31,7 +35,7 @@ def test_bitmap_bdd_matches_table():
             assert game.holds(space, u, {game.X: c, game.Y: r}) == expected
 
 
-def test_bitmap_bdd_over_mixed_variables():
+def test_bitmap_bdd_over_mixed_variables() -> None:
     m = paper()
     space = game.Space(m)
     table = np.zeros((2, 3, 5, 5), dtype=bool)
@@ -43,7 +47,7 @@ def test_bitmap_bdd_over_mixed_variables():
     assert not game.holds(space, u, {"_i0": True, "_f": 2, "_x": 3, "_y": 3})
 
 
-def test_variable_order_interleaves_current_and_next_bits():
+def test_variable_order_interleaves_current_and_next_bits() -> None:
     space = game.Space(paper())
     order = sorted(space.bdd.vars, key=space.bdd.level_of_var)
     assert order[:2] == ["_i0", "_i0'"]
@@ -53,7 +57,7 @@ def test_variable_order_interleaves_current_and_next_bits():
     assert cells[:2] == ["_x_2", "_y_2"]  # most significant first, x and y interleaved
 
 
-def test_dfts_relation_matches_edges():
+def test_dfts_relation_matches_edges() -> None:
     m = paper()
     d = dfts.build(m)
     g = game.build(m, d)
@@ -69,15 +73,16 @@ def test_dfts_relation_matches_edges():
             assert game.holds(g.space, rel, values) == (other in succ), (state, other)
 
 
-def omega_winning(g: game.Game):
+def omega_winning(g: game.Game) -> Any:  # a BDD node: dd and omega carry no annotations
     """omega's `solve_streett_game` on the same game, copied into an omega automaton."""
     from omega.games import gr1
     from omega.symbolic import temporal as trl
 
     m = g.mission
     aut = trl.Automaton()
-    ints = {game.X: (0, m.grid.columns - 1), game.Y: (0, m.grid.rows - 1),
-            game.F: (0, len(m.formations) - 1)}
+    ints: dict[str, str | tuple[int, int]] = {
+        game.X: (0, m.grid.columns - 1), game.Y: (0, m.grid.rows - 1),
+        game.F: (0, len(m.formations) - 1)}
     for k, inp in enumerate(m.inputs):
         ints[game.input_var(k)] = "bool" if inp.is_bool else (0, len(inp.domain) - 1)
     aut.declare_variables(**ints)
@@ -85,7 +90,7 @@ def omega_winning(g: game.Game):
     aut.prime_varlists()
     aut.moore, aut.plus_one, aut.qinit = False, False, r"\A \A"
 
-    def copy(u):
+    def copy(u: Any) -> Any:  # BDD nodes, as in swarmspec's bdd_game (dd has no types)
         return g.bdd.copy(u, aut.bdd)
 
     clauses = g.clauses
@@ -98,13 +103,14 @@ def omega_winning(g: game.Game):
     return aut.bdd.copy(z, g.bdd)
 
 
-def _agrees_with_omega(m) -> bool:
+def _agrees_with_omega(m: Mission) -> bool:
     g = game.build(m, dfts.build(m))
     ours = fixpoint.solve(g).z & g.valid
-    return ours == omega_winning(g) & g.valid
+    agrees: bool = ours == omega_winning(g) & g.valid
+    return agrees
 
 
-def test_paper_case_start_is_winning_and_omega_agrees():
+def test_paper_case_start_is_winning_and_omega_agrees() -> None:
     m = paper()
     g = game.build(m, dfts.build(m))
     solution = fixpoint.solve(g)
@@ -146,12 +152,12 @@ guarantee always eventually home
 
 
 @pytest.mark.parametrize("text", [GATE, GATE.replace("assume always eventually open\n", "")])
-def test_fixpoint_with_liveness_assumptions_and_enums_agrees_with_omega(text):
+def test_fixpoint_with_liveness_assumptions_and_enums_agrees_with_omega(text: str) -> None:
     m = load_text(text, "gate.swarm").mission
     assert m is not None
     assert _agrees_with_omega(m)
 
 
-def test_fixpoint_agrees_with_omega_on_random_missions():
+def test_fixpoint_agrees_with_omega_on_random_missions() -> None:
     for seed, m in random_missions(30):
         assert _agrees_with_omega(m), seed

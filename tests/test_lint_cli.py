@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 import pytest
 
-from swarmspec import source
 from swarmspec.cli import main
 
 GOOD = """\
@@ -98,7 +98,7 @@ def test_unreadable_file_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture[s
     def denied(*args: object) -> int:
         raise PermissionError(13, "Permission denied")
 
-    monkeypatch.setattr(source.os, "open", denied)
+    monkeypatch.setattr(os, "open", denied)  # source.py opens files with os.open
     code, _, err = run(capsys, path)
     assert (code, err) == (2, f"error: {path}: permission denied\n")
 

@@ -10,7 +10,7 @@ import asyncio
 import io
 import json
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import AsyncIterator, Callable, Sequence
 from contextlib import redirect_stdout
 from pathlib import Path
 from typing import Any
@@ -34,8 +34,9 @@ WAREHOUSE = (ROOT / "specs" / "warehouse.swarm").read_text("utf-8")
 TIMEOUT = 60.0  # a busy machine; each wait normally takes milliseconds
 
 
-@pytest_lsp.fixture(config=ClientServerConfig(server_command=SERVER))
-async def client(lsp_client: LanguageClient) -> Any:
+@pytest_lsp.fixture(  # type: ignore[untyped-decorator]  # pytest-lsp's fixture() is unannotated
+    config=ClientServerConfig(server_command=SERVER))
+async def client(lsp_client: LanguageClient) -> AsyncIterator[None]:
     await lsp_client.initialize_session(types.InitializeParams(
         capabilities=client_capabilities("visual-studio-code")))
     yield

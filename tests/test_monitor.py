@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -11,17 +13,19 @@ import runs
 
 from swarmspec import monitor
 from swarmspec.cli.monitor import check_run
+from swarmspec.formula import Value
+from swarmspec.mission import Mission
 from swarmspec.monitor import EXCUSED, FAILURE, WARNING, check
-from swarmspec.record import save
+from swarmspec.record import Run, save
 
 
 @pytest.fixture(scope="module")
-def mission():
+def mission() -> Mission:
     return runs.paper_mission()
 
 
 @pytest.fixture(scope="module")
-def good(mission):
+def good(mission: Mission) -> Run:
     return runs.good_run(mission)
 
 
@@ -29,11 +33,11 @@ def failing_kinds(report: monitor.MonitorReport) -> set[str]:
     return {f.kind for f in report.failures()}
 
 
-def sample(run, t: float) -> int:
+def sample(run: Run, t: float) -> int:
     return int(np.searchsorted(run.times, t))
 
 
-def test_good_run_passes(mission, good):
+def test_good_run_passes(mission: Mission, good: Run) -> None:
     report = check(mission, good)
     assert report.ok, monitor.render_table(report)
     assert monitor.exit_code(report) == 0
@@ -45,13 +49,13 @@ def test_good_run_passes(mission, good):
     assert report.stats["min_separation"] == pytest.approx(0.35)
 
 
-def test_long_run_with_battery_episode_passes(mission):
+def test_long_run_with_battery_episode_passes(mission: Mission) -> None:
     report = check(mission, runs.long_run(mission))
     assert report.ok, monitor.render_table(report)
 
 
-def test_collision(mission, good):
-    def collide(t, p):
+def test_collision(mission: Mission, good: Run) -> None:
+    def collide(t: np.ndarray, p: np.ndarray) -> None:
         k = sample(good, 3.0)
         p[k:k + 5, 1] = p[k:k + 5, 0] + [0.1, 0.0]
     report = check(mission, runs.edit_positions(good, collide))
@@ -61,19 +65,20 @@ def test_collision(mission, good):
     assert len(report.of("separation")) == 1  # one finding per episode
 
 
-def test_robot_inside_an_obstacle(mission, good):
-    def into_obstacle(t, p):
+def test_robot_inside_an_obstacle(mission: Mission, good: Run) -> None:
+    def into_obstacle(t: np.ndarray, p: np.ndarray) -> None:
         p[sample(good, 5.0), 2] = (1.5, 1.5)  # centre of obstacle cell (1, 1)
     report = check(mission, runs.edit_positions(good, into_obstacle))
     assert "obstacles" in failing_kinds(report)
     assert "(1, 1)" in report.of("obstacles")[0].message
 
 
-def test_disc_touching_an_obstacle_corner_is_caught_exactly(mission, good):
+def test_disc_touching_an_obstacle_corner_is_caught_exactly(mission: Mission,
+                                                             good: Run) -> None:
     # (1, 1) is an obstacle; a disc of radius 0.05 centred 0.04 m diagonally off its corner
     # (1, 1) overlaps it; 0.06 m off does not. Cell (0, 0) and (0, 1), (1, 0) are free.
-    def near(d):
-        def edit(t, p):
+    def near(d: float) -> Callable[[np.ndarray, np.ndarray], None]:
+        def edit(t: np.ndarray, p: np.ndarray) -> None:
             p[sample(good, 0.5), 0] = (1.0 - d / np.sqrt(2), 1.0 - d / np.sqrt(2))
         return edit
     assert "obstacles" in failing_kinds(check(mission, runs.edit_positions(good, near(0.04))))
@@ -81,15 +86,15 @@ def test_disc_touching_an_obstacle_corner_is_caught_exactly(mission, good):
                                                   runs.edit_positions(good, near(0.06))))
 
 
-def test_robot_outside_the_workspace(mission, good):
-    def outside(t, p):
+def test_robot_outside_the_workspace(mission: Mission, good: Run) -> None:
+    def outside(t: np.ndarray, p: np.ndarray) -> None:
         p[sample(good, 1.0), 0] = (0.02, 0.5)  # the disc crosses x = 0
     report = check(mission, runs.edit_positions(good, outside))
     assert "boundary" in failing_kinds(report)
     assert "by 0.030 m" in report.of("boundary")[0].message
 
 
-def test_skipped_liveness(mission):
+def test_skipped_liveness(mission: Mission) -> None:
     short = runs.build_run(mission, runs.GOOD_STEPS[:9])  # stops before the goal
     strict = check(mission, short, require_liveness=True)
     assert failing_kinds(strict) == {"liveness"}
@@ -99,22 +104,22 @@ def test_skipped_liveness(mission):
     assert check(mission, short, require_liveness=False).ok
 
 
-def test_liveness_required_by_default_on_long_runs(mission):
+def test_liveness_required_by_default_on_long_runs(mission: Mission) -> None:
     steps = runs.GOOD_STEPS[:9]
     loop = [runs.GOOD_STEPS[8], runs.GOOD_STEPS[7]] * (monitor.liveness_horizon(mission) // 2)
     report = check(mission, runs.build_run(mission, steps + loop))
     assert failing_kinds(report) == {"liveness"}
 
 
-def test_positions_jumping_faster_than_max_speed(mission, good):
-    def jump(t, p):
+def test_positions_jumping_faster_than_max_speed(mission: Mission, good: Run) -> None:
+    def jump(t: np.ndarray, p: np.ndarray) -> None:
         p[sample(good, 9.0):, 2] += (0.0, 0.3)  # 0.3 m in one 0.05 s sample: 6 m/s
     report = check(mission, runs.edit_positions(good, jump))
     assert "motion" in failing_kinds(report) and "speed" not in failing_kinds(report)
     assert report.of("motion")[0].message.startswith("robot 2 moves 0.3")
 
 
-def test_too_slow_step(mission):
+def test_too_slow_step(mission: Mission) -> None:
     slow = runs.build_run(mission, runs.GOOD_STEPS, step_times={4: 5.0})
     report = check(mission, slow)
     assert failing_kinds(report) == {"settle"}
@@ -123,7 +128,7 @@ def test_too_slow_step(mission):
     assert check(mission, runs.build_run(mission, runs.GOOD_STEPS, step_times={4: 4.1})).ok
 
 
-def test_unreached_target_at_the_end(mission):
+def test_unreached_target_at_the_end(mission: Mission) -> None:
     # the run ends 1 s into the last step: fine
     cut = runs.build_run(mission, runs.GOOD_STEPS, unreached_last=True)
     assert cut.word[-1].time_reached is None
@@ -135,7 +140,7 @@ def test_unreached_target_at_the_end(mission):
     assert failing_kinds(check(mission, stale)) == {"settle"}
 
 
-def test_speed_violation(mission, good):
+def test_speed_violation(mission: Mission, good: Run) -> None:
     u = good.velocities.copy()
     u[sample(good, 7.0), 1] = (6.0, 0.0)
     report = check(mission, replace(good, velocities=u))
@@ -143,7 +148,7 @@ def test_speed_violation(mission, good):
     assert "6.000 m/s" in report.of("speed")[0].message
 
 
-def test_broken_safety_guarantee(mission):
+def test_broken_safety_guarantee(mission: Mission) -> None:
     steps = runs.GOOD_STEPS[:9] + [((3, 2), "vertical", runs.ON), ((4, 2), "vertical", runs.ON)]
     report = check(mission, runs.build_run(mission, steps))
     assert {"safety", "obstacles"} <= failing_kinds(report)
@@ -152,13 +157,13 @@ def test_broken_safety_guarantee(mission):
     assert monitor.exit_code(report) == 1
 
 
-def test_only_rule(mission):
+def test_only_rule(mission: Mission) -> None:
     steps = runs.GOOD_STEPS[:1] + [((1, 0), "vertical", runs.ON)]
     report = check(mission, runs.build_run(mission, steps))
     assert "only" in failing_kinds(report)
 
 
-def test_broken_assumption_excuses_later_guarantees():
+def test_broken_assumption_excuses_later_guarantees() -> None:
     mission = runs.paper_mission_with("guarantee always (!battery -> next !goal)")
     steps = runs.GOOD_STEPS + [((3, 4), "triangle", runs.OFF),
                                ((3, 3), "triangle", runs.ON)]   # battery back away from home
@@ -175,33 +180,35 @@ def test_broken_assumption_excuses_later_guarantees():
     assert failing_kinds(check(mission, honest)) == {"safety"}
 
 
-def test_declared_initial_input_value(mission):
+def test_declared_initial_input_value(mission: Mission) -> None:
     steps = [((0, 0), "vertical", runs.OFF)] + runs.GOOD_STEPS[1:9]
     report = check(mission, runs.build_run(mission, steps, assumption_bad=[0]))
     assert report.assumption_broken_at == 0
     assert "declares True" in report.of("assumptions")[0].message
 
 
-def test_recorder_disagreement_is_a_warning(mission, good):
+def test_recorder_disagreement_is_a_warning(mission: Mission, good: Run) -> None:
     word = list(good.word)
     word[3] = replace(word[3], assumption_ok=False)
     report = check(mission, replace(good, word=tuple(word)))
     assert report.ok and report.row("assumptions").result == "warn"
 
 
-def test_qp_failures_are_a_warning(mission, good):
+def test_qp_failures_are_a_warning(mission: Mission, good: Run) -> None:
     report = check(mission, replace(good, qp_failures=3))
     assert report.ok and report.row("qp").result == "warn"
     assert report.of("qp")[0].severity == WARNING
 
 
-def test_false_arrival_claim(mission, good):
+def test_false_arrival_claim(mission: Mission, good: Run) -> None:
     """Arrival is judged by where the robots are: in the letter's cell, in its formation."""
     letter = good.word[5]
+    reached = letter.time_reached
+    assert reached is not None
 
-    def shifted(dy):
-        def edit(t, p):
-            k = sample(good, letter.time_reached)
+    def shifted(dy: float) -> Run:
+        def edit(t: np.ndarray, p: np.ndarray) -> None:
+            k = sample(good, reached)
             p[k - 2:k + 3] += (0.0, dy)
         return runs.edit_positions(good, edit)
 
@@ -211,15 +218,15 @@ def test_false_arrival_claim(mission, good):
     assert "arrival" in failing_kinds(report)
     assert "m outside that cell" in report.of("arrival")[0].message
 
-    def bent(t, p):
-        k = sample(good, letter.time_reached)
+    def bent(t: np.ndarray, p: np.ndarray) -> None:
+        k = sample(good, reached)
         p[k - 2:k + 3, 0] += (0.0, 0.1)
     report = check(mission, runs.edit_positions(good, bent))
     assert "arrival" in failing_kinds(report)
     assert "formation error 0.100 m" in report.of("arrival")[0].message
 
 
-def test_arrival_does_not_trust_the_controllers_tolerances(mission):
+def test_arrival_does_not_trust_the_controllers_tolerances(mission: Mission) -> None:
     """Issue 10: with goal_tolerance 100 every letter "arrives" at once while the centroid
     never leaves the start cell; the monitor sees it."""
     loose = replace(mission, params=replace(mission.params, goal_tolerance=100.0))
@@ -230,13 +237,13 @@ def test_arrival_does_not_trust_the_controllers_tolerances(mission):
     assert "arrival" in failing_kinds(report)
 
 
-def test_bad_record(mission, good):
+def test_bad_record(mission: Mission, good: Run) -> None:
     report = check(mission, replace(good, positions=good.positions[:, :2]))
     assert failing_kinds(report) == {"record"} and not report.ok
     assert not check(mission, replace(good, word=())).ok
 
 
-def test_render_and_json(mission, good):
+def test_render_and_json(mission: Mission, good: Run) -> None:
     u = good.velocities.copy()
     u[10, 0] = (9.0, 0.0)
     report = check(mission, replace(good, velocities=u))
@@ -245,10 +252,13 @@ def test_render_and_json(mission, good):
     data = monitor.report_json(report)
     json.dumps(data)
     assert data["ok"] is False
-    assert any(f["kind"] == "speed" and f["severity"] == FAILURE for f in data["findings"])
+    findings = data["findings"]
+    assert isinstance(findings, list)
+    assert any(f["kind"] == "speed" and f["severity"] == FAILURE for f in findings)
 
 
-def test_monitor_command(tmp_path, mission, good, capsys):
+def test_monitor_command(tmp_path: Path, mission: Mission, good: Run,
+                         capsys: pytest.CaptureFixture[str]) -> None:
     save(good, tmp_path / "run")
     assert check_run(tmp_path / "run") == 0
     assert "the run satisfies the mission" in capsys.readouterr().out
@@ -260,11 +270,12 @@ def test_monitor_command(tmp_path, mission, good, capsys):
     assert check_run(tmp_path / "missing") == 2
 
 
-def test_enum_inputs_and_compare():
+def test_enum_inputs_and_compare() -> None:
     from swarmspec.frontend import load
     mission = load(runs.ROOT / "specs" / "warehouse.swarm").mission
     assert mission is not None
-    calm, fire = {"alarm": "none"}, {"alarm": "fire"}
+    calm: dict[str, Value] = {"alarm": "none"}
+    fire: dict[str, Value] = {"alarm": "fire"}
     ok_steps = [((0, 4), "vertical", calm), ((0, 4), "vertical", fire),
                 ((0, 5), "vertical", fire)]
     report = check(mission, runs.build_run(mission, ok_steps))
@@ -276,7 +287,7 @@ def test_enum_inputs_and_compare():
     assert [f.step for f in bad] == [1] and "aisles" in bad[0].message
 
 
-def test_unvisited_liveness_assumption_releases_liveness_guarantees():
+def test_unvisited_liveness_assumption_releases_liveness_guarantees() -> None:
     mission = runs.paper_mission_with("assume always eventually !battery")
     short = runs.build_run(mission, runs.GOOD_STEPS[:9])   # battery never low, goal never reached
     report = check(mission, short, require_liveness=True)
@@ -284,7 +295,7 @@ def test_unvisited_liveness_assumption_releases_liveness_guarantees():
     assert "no obligation" in report.of("liveness")[0].message
 
 
-def test_formations_are_checked_up_to_the_assignment(mission, good):
+def test_formations_are_checked_up_to_the_assignment(mission: Mission, good: Run) -> None:
     """Issue 11: which robot holds which slot is the controller's choice. Robots 0 and 1
     trade places for the whole run: fine when the letters record that assignment (or none:
     the shape is what counts), an arrival failure when they claim robot i holds slot i."""

@@ -5,9 +5,11 @@ from __future__ import annotations
 
 import json
 import os
+from importlib import util
 from pathlib import Path
 
 import feasibility_record
+import grimp
 import pytest
 
 from swarmspec import pipeline
@@ -30,6 +32,13 @@ def home(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
 
 def _record(text: str, name: str = "m.swarm") -> str:
     return feasibility_record.dump(feasibility_record.record(text, name))
+
+
+def _stored(home: Path) -> list[Path]:
+    """The store's files, of which a test that reads them needs at least one."""
+    paths = sorted((home / "cache" / "feasibility").glob("*/*.json"))
+    assert paths, "the store holds no file: the check wrote nothing to it"
+    return paths
 
 
 def _mission(text: str, name: str = "m.swarm") -> object:
@@ -80,7 +89,7 @@ def test_the_fingerprint_is_what_every_answer_shares() -> None:
                                     '{"format": 99, "answers": {}}', "garbage values"])
 def test_a_damaged_store_is_ignored(damage: str, home: Path) -> None:
     expected = _record(PAPER)
-    for path in (home / "cache" / "feasibility").glob("*/*.json"):
+    for path in _stored(home):
         if damage == "garbage values":
             data = json.loads(path.read_text("utf-8"))
             data["answers"] = {k: ["x", 1, None] for k in data["answers"]}
@@ -137,7 +146,7 @@ def test_checks_writing_the_store_at_once_leave_it_sound(
     runs = [subprocess.Popen([sys.executable, "-c", script, str(p), str(ROOT / "tests")],
                              env=env) for p in paths for _ in range(2)]
     assert all(run.wait(timeout=600) == 0 for run in runs)
-    for path in (home / "cache" / "feasibility").glob("*/*.json"):
+    for path in _stored(home):
         assert isinstance(json.loads(path.read_text("utf-8"))["answers"], dict)
     warm = [_record(t) for t in texts]
     monkeypatch.setenv(outcomes.SWITCH, "off")
@@ -182,32 +191,124 @@ def test_every_key_names_its_formations(home: Path) -> None:
 
     _record(PAPER)
     names = {"horizon", "vertical", "triangle"}  # first in every key of every section
-    for path in (home / "cache" / "feasibility").glob("*/*.json"):
+    for path in _stored(home):
         for text in json.loads(path.read_text("utf-8"))["answers"]:
             key = ast.literal_eval(text)
             assert {key[0], key[1]} <= names, (path.name, key)
 
 
+def _grimp_upstream() -> tuple[grimp.ImportGraph, set[str]]:
+    """grimp's import graph of swarmspec (import-linter's), and the modules the deciding
+    modules import in it, transitively."""
+    graph = grimp.build_graph("swarmspec", cache_dir=None)  # no .grimp_cache in the tree
+    upstream = set(outcomes.DECIDING)
+    for name in outcomes.DECIDING:
+        upstream |= graph.find_upstream_modules(name)
+    return graph, upstream
+
+
+def _source(name: str) -> Path:
+    spec = util.find_spec(name)
+    assert spec is not None and spec.origin is not None, name
+    return Path(spec.origin).resolve()
+
+
 def test_a_change_to_the_deciding_code_is_a_new_fingerprint(
         monkeypatch: pytest.MonkeyPatch) -> None:
-    """Answers are stale once the code that decides them changes: every module of
-    `outcomes.CODE` is part of the fingerprint, byte for byte."""
+    """Answers are stale once the code that decides them changes: every module that the
+    deciding modules import (transitively, as grimp sees it), `geometry.py` under `dfts.py`
+    among them, is part of the fingerprint, byte for byte."""
+    _, upstream = _grimp_upstream()
+    assert {"swarmspec.abstraction.geometry", "swarmspec.abstraction.dfts",
+            "swarmspec.abstraction.feasibility"} <= upstream
     mission = _mission(PAPER)
+    outcomes.code_digest.cache_clear()
     before = outcomes.fingerprint(mission)  # type: ignore[arg-type]
     real = Path.read_bytes
+    unchanged = []
+    for name in sorted(upstream):
+        source = _source(name)
 
-    def edited(path: Path) -> bytes:
-        data = real(path)
-        return data + b"\n# edited\n" if path.name == "feasibility.py" else data
+        def edited(path: Path, source: Path = source) -> bytes:
+            data = real(path)
+            return data + b"\n# edited\n" if path.resolve() == source else data
 
-    monkeypatch.setattr(Path, "read_bytes", edited)
-    outcomes.code_digest.cache_clear()
-    try:
-        assert outcomes.fingerprint(mission) != before  # type: ignore[arg-type]
-    finally:
-        monkeypatch.undo()
+        monkeypatch.setattr(Path, "read_bytes", edited)
         outcomes.code_digest.cache_clear()
+        try:
+            if outcomes.fingerprint(mission) == before:  # type: ignore[arg-type]
+                unchanged.append(name)
+        finally:
+            monkeypatch.undo()
+            outcomes.code_digest.cache_clear()
+    assert not unchanged, f"editing these does not change the fingerprint: {unchanged}"
     assert outcomes.fingerprint(mission) == before  # type: ignore[arg-type]
+
+
+def test_the_deciding_modules_are_grimps_import_graph() -> None:
+    """`outcomes` reads the graph off the source with `ast` (grimp is no runtime dependency):
+    each module it covers imports what grimp says it imports, and the whole is what grimp
+    finds upstream of the deciding modules, with the packages Python runs on the way."""
+    graph, upstream = _grimp_upstream()
+    covered = set(outcomes.deciding_modules())
+    assert list(outcomes.deciding_modules()) == sorted(covered)
+    for name in sorted(covered):
+        assert outcomes.direct_imports(name) == graph.find_modules_directly_imported_by(name), name
+    packages = {name.rpartition(".")[0] for name in upstream if "." in name}
+    packages |= {name.rpartition(".")[0] for name in packages if "." in name}
+    assert covered == upstream | packages
+
+
+def test_the_module_list_is_the_same_from_any_folder(tmp_path: Path) -> None:
+    """The fingerprint names modules, never paths: another process in another working
+    directory computes the same one."""
+    import subprocess
+    import sys
+
+    script = "from swarmspec.abstraction import outcomes; print(outcomes.code_digest())"
+    env = {**os.environ, "SWARMSPEC_HOME": str(tmp_path)}
+    digests = {subprocess.run([sys.executable, "-c", script], cwd=where, env=env, check=True,
+                              capture_output=True, text=True).stdout.strip()
+               for where in (ROOT, tmp_path, ROOT / "docs")}
+    outcomes.code_digest.cache_clear()
+    assert digests == {outcomes.code_digest()}
+    assert len(outcomes.code_digest()) == 64
+
+
+def test_the_scanned_imports_are_kept_and_checked_before_use(
+        home: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Parsing the deciding modules costs more than the rest of a warm check: their imports
+    are kept in the store's folder by the hash of each file, and used only while it matches."""
+    import ast
+
+    scans = home / "cache" / "feasibility" / outcomes.SCANS
+    monkeypatch.setenv(outcomes.SWITCH, "off")
+    outcomes.code_digest.cache_clear()
+    fresh = outcomes.code_digest()
+    assert not scans.parent.exists()  # off writes nothing
+    monkeypatch.delenv(outcomes.SWITCH)
+    outcomes.code_digest.cache_clear()
+    assert outcomes.code_digest() == fresh and scans.is_file()
+    kept = json.loads(scans.read_text("utf-8"))
+    assert sorted(kept["modules"]) == list(outcomes.deciding_modules())
+
+    def unparsed(*args: object, **kwargs: object) -> object:
+        raise AssertionError("parsed again")
+
+    with monkeypatch.context() as patched:  # warm: nothing is parsed
+        patched.setattr(ast, "parse", unparsed)
+        outcomes.code_digest.cache_clear()
+        assert outcomes.code_digest() == fresh
+    # a scan whose file changed since is not used (here, dfts without its imports)
+    kept["modules"]["swarmspec.abstraction.dfts"] = ["0" * 64, []]
+    scans.write_text(json.dumps(kept), "utf-8")
+    assert "swarmspec.abstraction.geometry" in outcomes.deciding_modules()
+    for damage in ("not json", '{"format": 1, "modules": [1]}', json.dumps(
+            {**kept, "modules": {"swarmspec.abstraction.dfts": [1, 2, 3]}})):
+        scans.write_text(damage, "utf-8")
+        outcomes.code_digest.cache_clear()
+        assert outcomes.code_digest() == fresh
+    outcomes.code_digest.cache_clear()
 
 
 def test_a_mission_compiles_to_the_same_bytes_with_or_without_the_store(

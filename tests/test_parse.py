@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import pytest
+from lark import Lark
 
 from swarmspec import formula as fm
 from swarmspec.frontend import syntax as sx
@@ -456,3 +457,148 @@ def test_comment_lines_cost_nothing_and_stay_glyphs_in_a_map() -> None:
     (mission, mp) = result.tree.statements
     assert mission.span.line == 200_001 and isinstance(mp, sx.MapStmt)
     assert mp.rows[0].glyphs == "##."
+
+
+# --- the operator table (`formula.OPERATORS`) is the grammar's --------------------------------
+
+GrammarOperator = tuple[int, fm.Fixity, int | None]
+"""An operator spelling as the grammar reads it: its level in the chain of formula rules, its
+fixity and (prefix operators) the level of its operand."""
+
+
+def grammar_operators(lark: Lark) -> tuple[list[str], dict[str, GrammarOperator], set[str]]:
+    """The formula rules of a grammar, read off its Lark parser: the chain of levels
+    (`?formula: iff`, `?iff: implies | ...`, ..., loosest first, each level's rule having one
+    alternative that is the next level alone), each operator spelling, and every other string
+    in those rules (parentheses, comparisons, constants)."""
+    strings = {t.name: str(t.pattern.value) for t in lark.terminals if t.pattern.type == "str"}
+    rules: dict[str, list[tuple[str, ...]]] = {}
+    for rule in lark.rules:
+        rules.setdefault(rule.origin.name, []).append(tuple(s.name for s in rule.expansion))
+    chain = ["formula"]
+    while below := [alt[0] for alt in rules[chain[-1]] if len(alt) == 1 and alt[0] in rules]:
+        (level,) = below
+        assert level not in chain, f"the formula rules loop at {level}"
+        chain.append(level)
+    operators: dict[str, GrammarOperator] = {}
+    others: set[str] = set()
+    for index, rule_name in enumerate(chain):
+        tighter = chain[index + 1] if index + 1 < len(chain) else None
+        for alt in rules[rule_name]:
+            if alt == (tighter,):
+                continue
+            if len(alt) == 3 and alt[1] in strings and alt[0] in rules and alt[2] in rules:
+                fixity = {(rule_name, tighter): fm.Fixity.LEFT,
+                          (tighter, rule_name): fm.Fixity.RIGHT}[(alt[0], alt[2])]
+                operators[strings[alt[1]]] = (index, fixity, None)
+            elif len(alt) == 2 and alt[0] in strings and alt[1] in rules:
+                operators[strings[alt[0]]] = (index, fm.Fixity.PREFIX, chain.index(alt[1]))
+            else:
+                others.update(strings[s] for s in alt if s in strings)
+    return chain, operators, others
+
+
+def operator_table_problems(lark: Lark) -> list[str]:
+    """How `formula.OPERATORS` (and its comparisons and constants) differ from the grammar."""
+    chain, operators, others = grammar_operators(lark)
+    table = {spelling: op for op in fm.OPERATORS for spelling in op.spellings}
+    problems = [f"'{s}' is in the grammar, not in the table" for s in operators.keys() - table]
+    problems += [f"'{s}' is in the table, not in the grammar" for s in table.keys() - operators]
+    if len(table) != sum(len(op.spellings) for op in fm.OPERATORS):
+        problems.append("a spelling is in the table twice")
+    # Precedences by rank: the table's distinct levels, a whole formula's first, a leaf's last.
+    levels = sorted({fm.FORMULA, fm.PRIMARY, *(op.precedence for op in fm.OPERATORS)})
+    if len(levels) != len(chain):
+        problems.append(f"the grammar has {len(chain)} levels ({', '.join(chain)}), "
+                        f"the table {len(levels)}")
+    for spelling in operators.keys() & table.keys():
+        op = table[spelling]
+        operand = levels.index(op.operand_precedence) if op.arity == 1 else None
+        if operators[spelling] != (levels.index(op.precedence), op.fixity, operand):
+            problems.append(f"'{spelling}': the grammar reads {operators[spelling]}, the table "
+                            f"{(levels.index(op.precedence), op.fixity, operand)}")
+    if others != {"(", ")", *fm.COMPARISONS, *fm.CONSTANTS.values()}:
+        problems.append(f"other strings in the formula rules: {sorted(others)}")
+    return problems
+
+
+def test_the_operator_table_is_the_grammars() -> None:
+    """grammars/swarm.lark, as the parser loads it, spells and ranks each operator as the table
+    the printer and the nesting scan read (`formula.OPERATORS`)."""
+    from swarmspec.frontend.parser.grammar import lark_parser
+
+    assert operator_table_problems(lark_parser()) == []
+
+
+@pytest.mark.parametrize("old, new", [
+    ('("next" | "X")', '("next" | "X" | "N")'),
+    ('| ("always" | "[]" | "G")', '| ("always" | "G")'),
+    ('"!" | "not"', '"!" | "not" | "~"'),
+    ('?implies: or_ | or_ "->" implies', '?implies: or_ | implies "->" or_'),
+    ('?or_: and_ | or_ ("|" | "or") and_ -> or_\n?and_: unary | and_ ("&" | "and") unary',
+     '?or_: and_ | or_ ("&" | "and") and_ -> or_\n?and_: unary | and_ ("|" | "or") unary'),
+    ('NAME (EQ | NE) NAME', 'NAME (EQ | NE | LT) NAME'),
+], ids=["alias-added", "alias-dropped", "symbol-added", "associativity", "precedence",
+        "comparison-added"])
+def test_the_table_check_sees_a_grammar_change(old: str, new: str) -> None:
+    from swarmspec.frontend.parser.grammar import grammar_text
+
+    text = grammar_text()
+    assert old in text
+    changed = text.replace(old, new) + ('\nLT: "<"\n' if "LT" in new else "")
+    assert operator_table_problems(Lark(changed, parser="lalr")) != []
+
+
+@pytest.mark.parametrize("op", fm.OPERATORS, ids=lambda op: op.node.__name__)
+def test_every_spelling_builds_the_tables_node(op: fm.Operator) -> None:
+    for spelling in op.spellings:
+        stmt = only_statement(f"guarantee {spelling} a\n" if op.arity == 1 else
+                              f"guarantee a {spelling} b\n")
+        assert isinstance(stmt, sx.ClauseStmt) and type(stmt.formula) is op.node, spelling
+        written = fm.to_text(stmt.formula)  # in the canonical spelling
+        assert written.replace(" ", "") == (f"{op.canonical}a" if op.arity == 1 else
+                                            f"a{op.canonical}b")
+
+
+# --- E005: one check, whatever the spelling -------------------------------------------------
+
+E005_EXPRESSION = (
+    "E005", "expression (each operator counts as a level) nested more than 100 levels deep",
+    "split the formula into `define` statements")
+PREFIX_SPELLINGS = [s for op in fm.OPERATORS if op.fixity is fm.Fixity.PREFIX
+                    for s in op.spellings]
+BINARY_SPELLINGS = [s for op in fm.OPERATORS if op.arity == 2 for s in op.spellings]
+
+
+@pytest.mark.parametrize("spelling", PREFIX_SPELLINGS)
+def test_deep_prefix_operators_are_one_e005_in_any_spelling(spelling: str) -> None:
+    """3,000 nested `next` and 3,000 nested `X` (`always` and `G`...) are refused before
+    parsing, with the same message, at the 100th of them (`always` is the first level)."""
+    from swarmspec.frontend.parser.recovery import paren_depth_errors
+
+    text = "guarantee always " + f"{spelling} " * 3000 + "home\n"
+    (diag,) = parse(text, "t").diagnostics
+    assert (diag.code, diag.message, diag.suggestion) == E005_EXPRESSION
+    assert diag.span.column == len("guarantee always ") + 99 * (len(spelling) + 1) + 1
+    assert paren_depth_errors(text, "t") == [diag]  # found by the scan, not the parse tree
+
+
+@pytest.mark.parametrize("spelling", BINARY_SPELLINGS)
+def test_long_operator_chains_are_one_e005_in_any_spelling(spelling: str) -> None:
+    from swarmspec.frontend.parser.recovery import paren_depth_errors
+
+    text = "guarantee always " + f" {spelling} ".join(["home"] * 3000) + "\n"
+    (diag,) = parse(text, "t").diagnostics
+    assert (diag.code, diag.message, diag.suggestion) == E005_EXPRESSION
+    assert paren_depth_errors(text, "t") == [diag]
+
+
+def test_the_parse_tree_check_says_the_same() -> None:
+    """`a & always a & always a ...` nests two levels per `&` and slips past the scan (one per
+    `&`): the parse tree's check reports it, in the same words."""
+    from swarmspec.frontend.parser.recovery import paren_depth_errors
+
+    text = "guarantee always a" + " & always a" * 60 + "\n"
+    assert paren_depth_errors(text, "t") == []
+    (diag,) = parse(text, "t").diagnostics
+    assert (diag.code, diag.message, diag.suggestion) == E005_EXPRESSION

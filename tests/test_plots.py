@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 import runs
-from PIL import Image
+from PIL import GifImagePlugin, Image
 
 from swarmspec.frontend import load_text
+from swarmspec.mission import Mission
+from swarmspec.record import Run
 from swarmspec.viz import plots
 from swarmspec.viz.animation import animate
 from swarmspec.viz.figures import figures
@@ -22,16 +26,16 @@ from swarmspec.viz.paper_figures import (
 
 
 @pytest.fixture(scope="module")
-def mission():
+def mission() -> Mission:
     return runs.paper_mission()
 
 
 @pytest.fixture(scope="module")
-def run(mission):
+def run(mission: Mission) -> Run:
     return runs.long_run(mission)
 
 
-def rgb(path) -> np.ndarray:
+def rgb(path: Path) -> np.ndarray:
     with Image.open(path) as im:
         assert im.format == "PNG"
         return np.asarray(im.convert("RGB"), dtype=int)
@@ -50,7 +54,7 @@ def assert_map_colours(pixels: np.ndarray, minimum: int = 200) -> None:
         assert count(pixels, color) >= minimum, color
 
 
-def test_region_colours():
+def test_region_colours() -> None:
     assert plots.region_color("obstacle") == plots.OBSTACLE_COLOR
     for name in ("home", "start_area", "dock2", "Base"):
         assert plots.region_color(name) == plots.HOME_COLOR
@@ -60,7 +64,7 @@ def test_region_colours():
     assert plots.region_color("a", 0) != plots.region_color("b", 1)
 
 
-def test_plot_map(tmp_path, mission):
+def test_plot_map(tmp_path: Path, mission: Mission) -> None:
     import matplotlib.pyplot as plt
     fig, ax = plt.subplots()
     colors = plots.plot_map(ax, mission, legend=True)
@@ -71,7 +75,7 @@ def test_plot_map(tmp_path, mission):
     assert_map_colours(rgb(tmp_path / "map.png"))
 
 
-def test_plot_run(tmp_path, mission, run):
+def test_plot_run(tmp_path: Path, mission: Mission, run: Run) -> None:
     path = plots.plot_run(mission, run, tmp_path / "run.png")
     pixels = rgb(path)
     assert pixels.shape[0] > 300 and pixels.shape[1] > 500
@@ -80,12 +84,12 @@ def test_plot_run(tmp_path, mission, run):
         assert count(pixels, plots.robot_color(i), 20) > 50
 
 
-def test_snapshots_at_formation_changes(run):
+def test_snapshots_at_formation_changes(run: Run) -> None:
     picks = plots.snapshot_indices(run, limit=8)
     assert picks[0] == 0 and picks[-1] == len(run.times) - 1 and len(picks) <= 8
 
 
-def test_strip_panels_split_at_input_changes(tmp_path, mission, run):
+def test_strip_panels_split_at_input_changes(tmp_path: Path, mission: Mission, run: Run) -> None:
     bounds = plots.strip_bounds(run, 5)
     assert len(bounds) == 5
     changes = set((np.flatnonzero(np.diff(run.valuation_index)) + 1).tolist())
@@ -97,7 +101,7 @@ def test_strip_panels_split_at_input_changes(tmp_path, mission, run):
     assert_map_colours(pixels, 1000)
 
 
-def test_strip_captions_say_what_the_inputs_did_over_the_panel(run):
+def test_strip_captions_say_what_the_inputs_did_over_the_panel(run: Run) -> None:
     changes = (np.flatnonzero(np.diff(run.valuation_index)) + 1).tolist()
     assert changes, "the long run changes its inputs"
     k = changes[0]
@@ -113,19 +117,19 @@ def test_strip_captions_say_what_the_inputs_did_over_the_panel(run):
     assert plots.inputs_over(run, k, k + 1) == f"{name}: {str(after).lower()}"
 
 
-def test_strip_without_input_changes(tmp_path, mission):
+def test_strip_without_input_changes(tmp_path: Path, mission: Mission) -> None:
     short = runs.good_run(mission)
     assert len(plots.strip_bounds(short, 3)) == 3
     assert rgb(plots.plot_strip(mission, short, tmp_path / "s.png", panels=3)).size > 0
 
 
-def test_plot_abstract(tmp_path, mission, run):
+def test_plot_abstract(tmp_path: Path, mission: Mission, run: Run) -> None:
     pixels = rgb(plots.plot_abstract(mission, run, tmp_path / "abstract.png"))
     assert count(pixels, "#ff0000", 40) > 50          # waypoints
     assert count(pixels, plots.PATH_COLOR, 30) > 100   # the blue path
 
 
-def test_plot_waypoint(tmp_path):
+def test_plot_waypoint(tmp_path: Path) -> None:
     t = np.linspace(0, 3.5, 50)
     start = np.array([(0.25, 0.6), (0.6, 0.6), (0.95, 0.6)])
     end = np.array([(4.2, 4.5), (3.94, 4.05), (4.46, 4.05)])
@@ -138,7 +142,7 @@ def test_plot_waypoint(tmp_path):
     assert count(pixels, "#a6d8b2", 30) > 50  # the translucent green waypoint region
 
 
-def test_fig3_with_the_qp(tmp_path):
+def test_fig3_with_the_qp(tmp_path: Path) -> None:
     pytest.importorskip("casadi")
     try:
         run = fig3_trajectory()
@@ -160,15 +164,16 @@ def test_fig3_with_the_qp(tmp_path):
     assert rgb(plot_fig3(tmp_path / "fig3.png")).size > 0
 
 
-def test_animate(tmp_path, mission, run):
+def test_animate(tmp_path: Path, mission: Mission, run: Run) -> None:
     path = animate(mission, run, tmp_path / "run.gif", max_frames=6)
     with Image.open(path) as im:
+        assert isinstance(im, GifImagePlugin.GifImageFile)
         assert im.format == "GIF" and im.n_frames == 6
         im.seek(3)
         assert_map_colours(np.asarray(im.convert("RGB"), dtype=int), 100)
 
 
-def test_any_region_names(tmp_path):
+def test_any_region_names(tmp_path: Path) -> None:
     text = """mission other
 workspace 4 x 3 cell 0.5
 map
@@ -198,8 +203,8 @@ guarantee always eventually (zone_a | zone_b)
     result = load_text(text)
     assert result.mission is not None, result.diagnostics
     m = result.mission
-    steps = [((0, 0), "pair", {"wind": False}), ((1, 0), "pair", {"wind": False}),
-             ((1, 1), "pair", {"wind": True}), ((2, 2), "pair", {"wind": True})]
+    steps: list[runs.Step] = [((0, 0), "pair", {"wind": False}), ((1, 0), "pair", {"wind": False}),
+                              ((1, 1), "pair", {"wind": True}), ((2, 2), "pair", {"wind": True})]
     r = runs.build_run(m, steps, step_time=1.0)
     pixels = rgb(plots.plot_run(m, r, tmp_path / "other.png"))
     assert_map_colours(pixels, 100)
@@ -208,25 +213,28 @@ guarantee always eventually (zone_a | zone_b)
     assert rgb(plots.plot_abstract(m, r, tmp_path / "other_abstract.png")).size
 
 
-def test_figures_for_one_run(tmp_path, mission):
+def test_figures_for_one_run(tmp_path: Path, mission: Mission) -> None:
     short = runs.good_run(mission)
     out = figures(mission, short, tmp_path / "figs", max_frames=4)
     assert [p.name for p in out] == ["run.png", "strip.png", "abstract.png", "run.gif"]
     assert all(p.stat().st_size > 1000 for p in out)
     with Image.open(out[-1]) as im:
+        assert isinstance(im, GifImagePlugin.GifImageFile)
         assert im.n_frames == 4
 
 
-def test_strip_skips_a_static_tail(mission):
+def test_strip_skips_a_static_tail(mission: Mission) -> None:
     parked = runs.build_run(mission, runs.GOOD_STEPS, hold=30.0)
     end = plots.strip_end(parked)
     assert end < len(parked.times) - 1
-    assert parked.times[end] == pytest.approx(parked.word[-1].time_reached + 1.0)
+    reached = parked.word[-1].time_reached
+    assert reached is not None
+    assert parked.times[end] == pytest.approx(reached + 1.0)
     bounds = plots.strip_bounds(parked, 5)
     assert len(bounds) == 5 and bounds[-1][1] == end
 
 
-def test_the_formation_outline_follows_the_slots_not_the_robot_numbers(run):
+def test_the_formation_outline_follows_the_slots_not_the_robot_numbers(run: Run) -> None:
     """Issue 11: robot i keeps its colour whichever slot it holds; the dotted outline goes
     through the slots in order (the robots sorted by their letter's assignment)."""
     from dataclasses import replace

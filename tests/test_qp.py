@@ -2,8 +2,10 @@
 
 import ast
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any, TypedDict, Unpack
 
 import numpy as np
 import pytest
@@ -37,9 +39,37 @@ TRIANGLE = np.array([[-0.3, -0.3 / math.sqrt(3)], [0.3, -0.3 / math.sqrt(3)],
 FORMATIONS = (HORIZON, VERTICAL, TRIANGLE)
 
 
-def params(**kw: object) -> QpParams:
-    base: dict = dict(robots=3, max_speed=SPEED, separation=SEPARATION, radius=RADIUS,
-                      goal_tolerance=D_G, formation_tolerance=D_F)
+class QpSettings(TypedDict, total=False):
+    """Keyword arguments of QpParams (the fields these tests set)."""
+
+    robots: int
+    radius: float
+    separation: float
+    max_speed: float
+    settle_time: float
+    mu: float
+    goal_tolerance: float
+    formation_tolerance: float
+    slack_weight: float
+    solver: str
+    clf: str
+    pairs: str
+    local_radius: float | None
+    local_pairs: int | None
+    halfplanes: int
+    ellipses: int
+
+
+class SolveOptions(TypedDict, total=False):
+    """Keyword arguments of FormationQp.solve."""
+
+    halfplanes: Sequence[Sequence[float]] | None
+    ellipses: Sequence[Sequence[float]] | None
+
+
+def params(**kw: Unpack[QpSettings]) -> QpParams:
+    base: QpSettings = dict(robots=3, max_speed=SPEED, separation=SEPARATION, radius=RADIUS,
+                            goal_tolerance=D_G, formation_tolerance=D_F)
     base.update(kw)
     return QpParams(**base)
 
@@ -59,24 +89,26 @@ class Run:
 
 def pair_distances(x: np.ndarray) -> np.ndarray:
     i, j = np.triu_indices(len(x), 1)
-    return np.linalg.norm(x[i] - x[j], axis=1)
+    distances: np.ndarray = np.linalg.norm(x[i] - x[j], axis=1)
+    return distances
 
 
 def simulate(qp: FormationQp, x0: np.ndarray, waypoint: np.ndarray, offsets: np.ndarray,
              seconds: float, box: tuple[float, float, float, float] | None = None,
-             ellipses: list | None = None, stop: bool = True) -> Run:
+             ellipses: Sequence[Sequence[float]] | None = None, stop: bool = True) -> Run:
     run = Run()
     x = np.array(x0, dtype=float)
     p = qp.params
+    goal = (float(waypoint[0]), float(waypoint[1]))  # the (x, y) the QP API takes
     run.min_distance = float(pair_distances(x).min()) if len(x) > 1 else math.inf
     for k in range(int(round(seconds / DT)) + 1):
         run.states.append(x.copy())
-        if run.reached_at is None and reached(x, waypoint, offsets, p.goal_tolerance,
+        if run.reached_at is None and reached(x, goal, offsets, p.goal_tolerance,
                                               p.formation_tolerance):
             run.reached_at = k * DT
             if stop:
                 break
-        res = qp.solve(x, waypoint, offsets, box, ellipses=ellipses)
+        res = qp.solve(x, goal, offsets, box, ellipses=ellipses)
         assert res.u.shape == x.shape
         speed = float(np.max(np.hypot(res.u[:, 0], res.u[:, 1])))
         run.max_speed = max(run.max_speed, speed)
@@ -229,7 +261,7 @@ def test_paper_fig3_scenario() -> None:
     formation within T_ud = 4 s."""
     qp = FormationQp(params(settle_time=4.0, ellipses=1))
     center, rho = np.array([1.2, 1.7]), 0.5
-    obstacle = disc_obstacle(center, rho, RADIUS)
+    obstacle = disc_obstacle(tuple(center), rho, RADIUS)
     run = simulate(qp, VERTICAL.copy(), np.array([3.0, 3.0]), TRIANGLE, 4.0,
                    ellipses=[obstacle])
     assert run.failures == 0
@@ -257,7 +289,7 @@ def test_inside_ellipse_and_halfplanes() -> None:
 
 # -- failures never raise ----------------------------------------------------------------
 
-def _handover_state() -> tuple[np.ndarray, tuple[float, float], tuple[float, ...]]:
+def _handover_state() -> tuple[np.ndarray, tuple[float, float], tuple[float, float, float, float]]:
     """The 4 x 1 corridor of issue 10 (1 m cells, max_speed 0.6): the swarm "reached" cell
     (1, 0) 0.149 m short of its centre, in exact formation; the next centre is 1.149 m away."""
     return HORIZON + (1.351, 0.5), (2.5, 0.5), (0.05, 0.05, 3.95, 0.95)
@@ -330,7 +362,7 @@ def test_a_stop_only_where_no_safe_command_is_computed() -> None:
 def test_waypoint_inside_obstacle_is_handled() -> None:
     qp = FormationQp(params(ellipses=1))
     center = np.array([1.5, 0.0])
-    obstacle = disc_obstacle(center, 0.4, RADIUS)
+    obstacle = disc_obstacle(tuple(center), 0.4, RADIUS)
     run = simulate(qp, HORIZON.copy(), center, HORIZON, 2.0, ellipses=[obstacle])
     assert run.reached_at is None
     for s in run.states:
@@ -340,8 +372,9 @@ def test_waypoint_inside_obstacle_is_handled() -> None:
 @pytest.mark.parametrize("bad", ["nan", "shape", "slots", "waypoint"])
 def test_bad_input_is_a_status(bad: str) -> None:
     qp = FormationQp(params(ellipses=1))
+    w: tuple[float, ...]
     x, w, f = HORIZON.copy(), (1.0, 0.0), HORIZON
-    kw: dict = {}
+    kw: SolveOptions = {}
     if bad == "nan":
         x[0, 0] = math.nan
     elif bad == "shape":
@@ -479,7 +512,7 @@ def test_controller_files_are_self_contained(name: str) -> None:
     last = max(n.end_lineno or n.lineno for n in imports)
     body = "\n".join(text.split("\n")[last:])
     header = "\n".join(ast.get_source_segment(text, n) or "" for n in imports)
-    namespace: dict = {"__name__": "embedded_controller"}
+    namespace: dict[str, Any] = {"__name__": "embedded_controller"}  # exec's globals type
     exec(compile(header + "\nX = 1\n" + body, "embedded", "exec"), namespace)  # noqa: S102
     embedded = namespace["FormationQp"](namespace["QpParams"](robots=3, max_speed=5.0,
                                                               separation=0.2))

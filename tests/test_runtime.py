@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 from types import ModuleType
+from typing import Protocol
 
 import numpy as np
 import pytest
@@ -92,10 +93,10 @@ def test_bad_inputs_raise_value_error_naming_them(paper: ModuleType, inputs: obj
                                                   message: str) -> None:
     ctl = paper.Controller()
     with pytest.raises(ValueError, match=message):
-        ctl.reset(ctl.start_positions(), inputs)  # type: ignore[arg-type]
+        ctl.reset(ctl.start_positions(), inputs)
     ctl.reset(ctl.start_positions(), {"battery": True})
     with pytest.raises(ValueError, match=message):
-        ctl.step(ctl.start_positions(), inputs)  # type: ignore[arg-type]
+        ctl.step(ctl.start_positions(), inputs)
 
 
 def test_step_is_a_bounded_feedback_law_that_follows_the_strategy(paper: ModuleType) -> None:
@@ -136,7 +137,15 @@ def test_inputs_are_only_read_when_the_target_is_reached(paper: ModuleType) -> N
     assert ctl.target == target
 
 
-def drive_home_with_flat_battery(module: ModuleType, mode: str) -> object:
+class Held(Protocol):
+    """What the tests read of a generated Controller after a run (its class is the generated
+    module's own copy of swarmspec.controller.runtime.SwarmController)."""
+
+    stats: dict[str, int]
+    violations: list[str]
+
+
+def drive_home_with_flat_battery(module: ModuleType, mode: str) -> Held:
     """Drain the battery away from home, then claim it recharged before reaching home."""
     ctl = module.Controller(on_assumption_violation=mode)
     x = ctl.start_positions()
@@ -147,7 +156,8 @@ def drive_home_with_flat_battery(module: ModuleType, mode: str) -> object:
             # Away from home: drain, then (illegally) restore it while still away.
             battery = not battery
         x = x + 0.01 * ctl.step(x, {"battery": battery})
-    return ctl
+    held: Held = ctl
+    return held
 
 
 def test_assumption_violation_raises(paper: ModuleType) -> None:
@@ -157,8 +167,8 @@ def test_assumption_violation_raises(paper: ModuleType) -> None:
 
 def test_hold_mode_records_violations_and_keeps_going(paper: ModuleType) -> None:
     ctl = drive_home_with_flat_battery(paper, "hold")
-    assert ctl.stats["assumption_violations"] > 0  # type: ignore[attr-defined]
-    assert ctl.violations and "break an assumption" in ctl.violations[0]  # type: ignore[attr-defined]
+    assert ctl.stats["assumption_violations"] > 0
+    assert ctl.violations and "break an assumption" in ctl.violations[0]
 
 
 def test_bad_option_is_a_value_error(paper: ModuleType) -> None:
@@ -452,7 +462,7 @@ def test_a_swarm_pushed_off_its_path_raises_or_is_steered_back(guard: ModuleType
     assert held.stats["qp_failures"] == 0
 
 
-arrays = st.one_of(
+arrays: st.SearchStrategy[np.ndarray | list[list[float]]] = st.one_of(
     hnp.arrays(st.sampled_from([np.float64, np.float32, np.int64, np.bool_, np.complex128]),
                st.sampled_from([(2, 2), (3, 2), (2, 3), (2,), ()])),
     st.lists(st.lists(st.floats(-1.0, 4.0, allow_nan=False), min_size=2, max_size=2),

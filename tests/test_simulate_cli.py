@@ -58,12 +58,12 @@ def test_run_lengths_that_could_not_judge_the_mission(capsys: pytest.CaptureFixt
                                                       message: str | None,
                                                       monkeypatch: pytest.MonkeyPatch,
                                                       tmp_path: Path) -> None:
-    from swarmspec.cli import simulate
+    from swarmspec import pipeline  # the module swarmspec.cli.simulate runs synthesis from
 
     def stop(checked: object) -> object:  # the checks pass: stop before synthesis
         raise RuntimeError("reached synthesis")
 
-    monkeypatch.setattr(simulate.pipeline, "synthesize", stop)
+    monkeypatch.setattr(pipeline, "synthesize", stop)
     if message is None:
         with pytest.raises(RuntimeError, match="reached synthesis"):
             main(["simulate", PAPER, *argv, "--out", str(tmp_path)])

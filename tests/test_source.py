@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import io
 import os
+import sys
 import threading
 import time
 from pathlib import Path
@@ -88,7 +89,7 @@ def test_a_pipe_that_stalls_is_refused_after_the_wait(monkeypatch: pytest.Monkey
     read_end, write_end = os.pipe()
     os.write(write_end, b"mission m\n")
     monkeypatch.setattr(source, "MAX_READ_WAIT", 0.2)
-    monkeypatch.setattr(source.sys, "stdin", os.fdopen(read_end, "r", closefd=False))
+    monkeypatch.setattr(sys, "stdin", os.fdopen(read_end, "r", closefd=False))
     try:
         with pytest.raises(SourceError, match=r"after 0\.0 MB \(10 bytes\)"):
             read_source("-")
@@ -102,7 +103,7 @@ def test_standard_input_is_read_with_a_dash(tmp_path: Path, capsys: pytest.Captu
     path = tmp_path / "in.swarm"
     path.write_text(GOOD, encoding="utf-8")
     with open(path, encoding="utf-8") as fh:
-        monkeypatch.setattr(source.sys, "stdin", fh)
+        monkeypatch.setattr(sys, "stdin", fh)
         code, out, _ = lint(capsys, "-")
     assert code == 0 and out == "<stdin>: ok (0 errors, 0 warnings)\n"
 
@@ -110,7 +111,7 @@ def test_standard_input_is_read_with_a_dash(tmp_path: Path, capsys: pytest.Captu
 def test_standard_input_from_a_terminal_is_refused(monkeypatch: pytest.MonkeyPatch) -> None:
     master, slave = os.openpty()
     try:
-        monkeypatch.setattr(source.sys, "stdin", os.fdopen(slave, "r", closefd=False))
+        monkeypatch.setattr(sys, "stdin", os.fdopen(slave, "r", closefd=False))
         with pytest.raises(SourceError, match="standard input is a terminal"):
             read_source("-")
     finally:
@@ -119,7 +120,7 @@ def test_standard_input_from_a_terminal_is_refused(monkeypatch: pytest.MonkeyPat
 
 
 def test_no_standard_input(monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(source.sys, "stdin", io.StringIO(""))  # no file descriptor
+    monkeypatch.setattr(sys, "stdin", io.StringIO(""))  # no file descriptor
     with pytest.raises(SourceError, match="there is no standard input"):
         read_source("-")
 

@@ -6,6 +6,7 @@ import dataclasses
 import glob
 import math
 import os
+from collections.abc import Callable
 
 import pytest
 from missions import random_missions
@@ -14,7 +15,11 @@ from strategy_verifier import verify, verify_walks
 from swarmspec import synthesis as synth
 from swarmspec.abstraction.dfts import build as build_dfts
 from swarmspec.controller.program import NOT_ADMISSIBLE, choice_index, choice_ref
+from swarmspec.controller.program import State as AbstractState
+from swarmspec.formula import Value
 from swarmspec.frontend import load, load_text
+from swarmspec.mission import Cell, Mission
+from swarmspec.synthesis.strategy import Strategy
 
 # Expected verdicts for files in specs/ (default: realizable); specs/unrealizable/* are not.
 EXPECTED: dict[str, bool] = {}
@@ -23,9 +28,10 @@ SPECS = sorted(glob.glob("specs/*.swarm"))
 UNREALIZABLE = sorted(glob.glob("specs/unrealizable/*.swarm"))
 
 
-def _mission(path):
+def _mission(path: str) -> Mission:
     result = load(path)
     assert result.ok, [d.message for d in result.diagnostics]
+    assert result.mission is not None
     return result.mission
 
 
@@ -36,7 +42,7 @@ def expected(path: str) -> bool:
 
 
 @pytest.mark.parametrize("path", SPECS + UNREALIZABLE)
-def test_verdict_and_strategy(path):
+def test_verdict_and_strategy(path: str) -> None:
     m = _mission(path)
     res = synth.synthesize(m)
     assert res.realizable == expected(path), res.explanation
@@ -55,72 +61,82 @@ def test_verdict_and_strategy(path):
     ("forbidden_formation", "always eventually (goal & triangle)"),
     ("battery_drain", "always eventually (goal & battery)"),
 ])
-def test_culprit_is_named(name, culprit):
+def test_culprit_is_named(name: str, culprit: str) -> None:
     res = synth.synthesize(_mission(f"specs/unrealizable/{name}.swarm"))
     assert not res.realizable
+    assert res.explanation is not None
     assert res.explanation.kind == "liveness"
     assert [c.text for c in res.explanation.core] == [culprit]
 
 
-def test_safety_violation_is_reported():
+def test_safety_violation_is_reported() -> None:
     text = open("specs/unrealizable/battery_drain.swarm").read().replace(
         "guarantee always eventually (goal & battery)",
         "guarantee always (!battery -> next home)").replace("start home vertical",
                                                             "start (3,0) vertical")
-    res = synth.synthesize(load_text(text, "drain_safety.swarm").mission)
+    m = load_text(text, "drain_safety.swarm").mission
+    assert m is not None
+    res = synth.synthesize(m)
     assert not res.realizable
+    assert res.explanation is not None
     assert res.explanation.kind == "safety"
     assert [c.text for c in res.explanation.core] == ["always (!battery -> next home)"]
 
 
-def test_missing_start_state_is_explained():
+def test_missing_start_state_is_explained() -> None:
     # the front end rejects this start already; synthesis must explain it too
     m = _mission("specs/paper_case.swarm")
     m = dataclasses.replace(m, start=dataclasses.replace(m.start, cells=((1, 0),)))
     res = synth.synthesize(m)
     assert not res.realizable
+    assert res.explanation is not None
     assert res.explanation.kind == "start-missing"
     assert "the start state (1,0) vertical is not in the transition system: robot 3's disc " \
         "at (1.50, 1.00) overlaps obstacle cell (1,1)" == res.explanation.message
     m = _mission("specs/corridor_shaft.swarm")
     m = dataclasses.replace(m, start=dataclasses.replace(m.start, cells=((1, 0),)))
     res = synth.synthesize(m)
+    assert res.explanation is not None
     assert res.explanation.kind == "start-missing"
     assert "only horizon may be used in 'corridor'" in res.explanation.message
 
 
-def test_every_start_cell_must_win():
+def test_every_start_cell_must_win() -> None:
     text = open("specs/paper_case.swarm").read()
     text = text.replace("swarm\n", "region starts = cells (0,0) (4,4)\n\nswarm\n", 1)
-    ok = synth.synthesize(load_text(text.replace("start home vertical", "start starts horizon"),
-                                    "s.swarm").mission)
+    m = load_text(text.replace("start home vertical", "start starts horizon"), "s.swarm").mission
+    assert m is not None
+    ok = synth.synthesize(m)
     assert ok.realizable
+    assert ok.strategy is not None
     assert sorted(c for c, _ in ok.strategy.initial) == [(0, 0), (4, 4)]
 
 
-def test_deterministic():
+def test_deterministic() -> None:
     m = _mission("specs/paper_case.swarm")
     a, b = synth.synthesize(m), synth.synthesize(m)
     assert a.strategy == b.strategy
     assert synth.synthesize(m, backend="explicit").strategy == a.strategy
 
 
-def test_paper_strategy_shape():
+def test_paper_strategy_shape() -> None:
     m = _mission("specs/contract_example.swarm")
     s = synth.synthesize(m).strategy
+    assert s is not None
     assert s.initial == (((0, 0), 0),)
     assert s.initial_node((0, 0), (1,)) == 0 and s.initial_node((0, 0), (0,)) is None
     assert s.outputs[0] == ((0, 0), "vertical")
     assert s.size == 21
 
 
-def test_random_missions_verified_and_backends_agree():
+def test_random_missions_verified_and_backends_agree() -> None:
     realizable = 0
     for seed, m in random_missions(60):
-        res = synth.synthesize(m)  # omega, cross-checked against the explicit game
+        res = synth.synthesize(m)  # bdd, cross-checked against the explicit game
         assert res.realizable == synth.synthesize(m, backend="explicit").realizable, seed
         if res.realizable:
             realizable += 1
+            assert res.strategy is not None, seed
             assert verify(m, res.strategy) == [], seed
     assert 10 <= realizable <= 50
 
@@ -154,17 +170,19 @@ guarantee always eventually home
 """
 
 
-def gate_mission(with_fairness: bool = True):
+def gate_mission(with_fairness: bool = True) -> Mission:
     text = GATE if with_fairness else GATE.replace("assume always eventually open\n", "")
     result = load_text(text, "gate.swarm")
     assert result.ok, result.diagnostics
+    assert result.mission is not None
     return result.mission
 
 
-def test_environment_liveness_makes_waiting_winning():
+def test_environment_liveness_makes_waiting_winning() -> None:
     m = gate_mission()
     res = synth.synthesize(m)
     assert res.realizable
+    assert res.strategy is not None
     assert verify(m, res.strategy) == []
     # somewhere the strategy waits next to the gate while it is closed
     s = res.strategy
@@ -176,19 +194,20 @@ def test_environment_liveness_makes_waiting_winning():
     assert waits
 
 
-def test_without_environment_liveness_the_gate_may_stay_shut():
+def test_without_environment_liveness_the_gate_may_stay_shut() -> None:
     res = synth.synthesize(gate_mission(with_fairness=False))
     assert not res.realizable
+    assert res.explanation is not None
     assert res.explanation.kind == "liveness"
     assert [c.text for c in res.explanation.core] == ["always (next gate -> next open)",
                                                       "always eventually goal"]
 
 
-def _redirect(s, node, target):
+def _redirect(s: Strategy, node: int, target: int) -> Strategy:
     """`s` with node's move diagram copied, every node it leads to replaced by `target`."""
     choices = list(s.choices)
 
-    def copy(ref):
+    def copy(ref: int) -> int:
         if ref >= 0:
             return target
         if ref == NOT_ADMISSIBLE:
@@ -202,9 +221,10 @@ def _redirect(s, node, target):
     return dataclasses.replace(s, moves=tuple(moves), choices=tuple(choices))
 
 
-def test_verifier_catches_broken_strategies():
+def test_verifier_catches_broken_strategies() -> None:
     m = _mission("specs/paper_case.swarm")
     s = synth.synthesize(m).strategy
+    assert s is not None
     # a teleport: node 0 jumps to a node far away
     far = next(n for n in range(s.size) if s.outputs[n][0] == (3, 3))
     assert any("not a DFTS edge" in p for p in verify(m, _redirect(s, 0, far)))
@@ -219,16 +239,20 @@ def test_verifier_catches_broken_strategies():
                for p in verify(m, dataclasses.replace(s, moves=moves)))
 
 
-def test_unused_bool_inputs_do_not_grow_the_strategy():
+def test_unused_bool_inputs_do_not_grow_the_strategy() -> None:
     """Inputs stay symbolic: k inputs nothing reads are never tested, so the tables are
     those of the mission without them (and the explicit game, 2^2k times larger, is not
     built above its limit)."""
     text = open("specs/paper_case.swarm").read()
-    base = synth.synthesize(load_text(text, "p.swarm").mission).strategy
+    paper = load_text(text, "p.swarm").mission
+    assert paper is not None
+    base = synth.synthesize(paper).strategy
+    assert base is not None
     for k in (4, 8):
         extra = "".join(f"input unused_{i} : bool\n" for i in range(k))
         m = load_text(text.replace("input battery : bool = true\n",
                                    "input battery : bool = true\n" + extra), "p.swarm").mission
+        assert m is not None, k
         res = synth.synthesize(m)
         assert res.strategy is not None
         assert (res.strategy.moves, res.strategy.choices) == (base.moves, base.choices), k
@@ -236,18 +260,19 @@ def test_unused_bool_inputs_do_not_grow_the_strategy():
         assert res.details["cross_check"].startswith("skipped")
 
 
-def test_ten_bool_inputs_are_decided_by_the_bdd_path_alone():
+def test_ten_bool_inputs_are_decided_by_the_bdd_path_alone() -> None:
     m = _mission("specs/paper_signals.swarm")
     res = synth.synthesize(m)
     assert res.realizable
     assert res.details["cross_check"].startswith("skipped: the explicit game would have "
                                                  f"{44 * 4 ** 10} states")
     s = res.strategy
+    assert s is not None
     assert s.size < 200 and len(s.choices) < 4000  # not nodes x 2^10 x 2^10
     assert verify_walks(m, s, walks=40, steps=300, seed=1) == []
 
 
-def test_both_engines_give_the_same_strategy_on_random_missions():
+def test_both_engines_give_the_same_strategy_on_random_missions() -> None:
     """Extraction reads either engine's ranks: equal strategies mean equal layers."""
     for seed, m in random_missions(30):
         a = synth.synthesize(m, cross_check=False)
@@ -256,11 +281,11 @@ def test_both_engines_give_the_same_strategy_on_random_missions():
         assert a.strategy == b.strategy, seed
 
 
-def _blocked(m, cell) -> bool:
+def _blocked(m: Mission, cell: Cell) -> bool:
     return not m.grid.contains(cell) or cell in m.grid.obstacles
 
 
-def _passages(m) -> tuple[set, set]:
+def _passages(m: Mission) -> tuple[set[Cell], set[Cell]]:
     """Free cells blocked above and below (horizontal passages), and free cells blocked
     left and right (columns), read off the map."""
     free = [(x, y) for x in range(m.grid.columns) for y in range(m.grid.rows)
@@ -270,11 +295,14 @@ def _passages(m) -> tuple[set, set]:
     return across, up
 
 
-def _route(m, s, values, until) -> list[tuple]:
+def _route(m: Mission, s: Strategy, values: dict[str, Value],
+           until: Callable[[AbstractState], bool]) -> list[AbstractState]:
     """The strategy's abstract states from its start with the inputs held at `values`,
     up to the first state that satisfies `until` (no input ever changes)."""
     v = s.valuation(values)
-    node = s.initial_node(m.start.cells[0], v)
+    first = s.initial_node(m.start.cells[0], v)
+    assert first is not None
+    node = first
     route = [s.outputs[node]]
     while not until(route[-1]):
         node = s.next_node(node, v, v)
@@ -283,12 +311,12 @@ def _route(m, s, values, until) -> list[tuple]:
     return route
 
 
-def _at_goal_in_triangle(m):
+def _at_goal_in_triangle(m: Mission) -> Callable[[AbstractState], bool]:
     return lambda state: "goal" in m.regions_of(state[0]) and state[1] == "triangle"
 
 
 @pytest.mark.parametrize("path", ["specs/paper_case.swarm", "specs/paper_case_strict.swarm"])
-def test_paper_formations_fit_by_geometry(path):
+def test_paper_formations_fit_by_geometry(path: str) -> None:
     """On the authors' map, with no `only` rule, only horizon fits the horizontal passages
     (vertical and triangle are too tall), the triangle fits only beside the goal, and the
     strategy's route from home to the goal flies the passages in horizon."""
@@ -301,19 +329,23 @@ def test_paper_formations_fit_by_geometry(path):
     for cell in across:
         assert [f for f in m.formation_names if dfts.has_state(cell, f)] == ["horizon"]
     assert {c for c, f in dfts.states() if f == "triangle"} == {(3, 2), (3, 3)}
-    route = _route(m, synth.synthesize(m).strategy, {"battery": True}, _at_goal_in_triangle(m))
+    s = synth.synthesize(m).strategy
+    assert s is not None
+    route = _route(m, s, {"battery": True}, _at_goal_in_triangle(m))
     assert route[0] == ((0, 0), "vertical") and {c for c, _ in route} & across, route
     assert all(f == "horizon" for c, f in route if c in across), route
 
 
-def test_paper_route_climbs_the_column_in_vertical():
+def test_paper_route_climbs_the_column_in_vertical() -> None:
     """The paper's narrative (Sec. IV, Fig. 1 (a)-(c)): from home the swarm climbs a column
     in vertical, turns right and passes the short horizontal passage in horizon, and takes
     the triangle at the goal. Horizon fits the columns too (it must, to fit home), so the
     vertical there is the synthesized strategy's choice, not the file's."""
     m = _mission("specs/paper_case.swarm")
     across, up = _passages(m)
-    route = _route(m, synth.synthesize(m).strategy, {"battery": True}, _at_goal_in_triangle(m))
+    s = synth.synthesize(m).strategy
+    assert s is not None
+    route = _route(m, s, {"battery": True}, _at_goal_in_triangle(m))
     cells = [c for c, _ in route]
     assert {c for c in cells if c in up} and {c for c in cells if c in across}, route
     # every move into a column cell is flown in vertical (it may switch at the column's top)

@@ -19,14 +19,14 @@ warnings.filterwarnings("ignore")
 
 @pytest.mark.parametrize("path", sorted(glob.glob("specs/*.swarm"))
                          + sorted(glob.glob("specs/unrealizable/*.swarm")))
-def test_specs_agree(path):
+def test_specs_agree(path: str) -> None:
     m = load(path).mission
     assert m is not None
     ours = synth.synthesize(m).realizable
     assert tulip_backend.synthesize(m, strategy=False).realizable == ours
 
 
-def test_random_missions_agree():
+def test_random_missions_agree() -> None:
     verdicts = []
     for seed, m in random_missions(60, first_seed=1000):
         ours = synth.synthesize(m).realizable
@@ -37,13 +37,15 @@ def test_random_missions_agree():
 
 
 @pytest.mark.parametrize("fair", [True, False])
-def test_gate_agrees(fair):
+def test_gate_agrees(fair: bool) -> None:
     from test_synth import gate_mission
     m = gate_mission(fair)
     assert tulip_backend.synthesize(m, strategy=False).realizable == fair
     assert synth.synthesize(m).realizable == fair
 
 
-def test_paper_case_strategy_from_tulip():
-    res = tulip_backend.synthesize(load("specs/paper_case.swarm").mission)
+def test_paper_case_strategy_from_tulip() -> None:
+    m = load("specs/paper_case.swarm").mission
+    assert m is not None
+    res = tulip_backend.synthesize(m)
     assert res.realizable and res.strategy_nodes > 0

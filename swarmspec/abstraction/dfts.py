@@ -23,13 +23,12 @@ from typing import Any
 import numpy as np
 
 from swarmspec.abstraction import geometry as geo
+from swarmspec.controller.program import State
 from swarmspec.mission import OBSTACLE, Cell, Mission
 
 DIRECTIONS: tuple[tuple[str, tuple[int, int]], ...] = (
     ("east", (1, 0)), ("north", (0, 1)), ("west", (-1, 0)), ("south", (0, -1)))
 """Move directions, in the fixed order used everywhere (ties, numbering)."""
-
-State = tuple[Cell, str]
 
 
 @dataclass(frozen=True, eq=False)

@@ -8,8 +8,7 @@ obstacle cell, which wall or which `only` rule is responsible.
 from __future__ import annotations
 
 from swarmspec.abstraction import geometry as geo
-from swarmspec.abstraction.dfts import State
-from swarmspec.controller.program import EPS
+from swarmspec.controller.program import EPS, State
 from swarmspec.mission import Cell, Mission
 
 

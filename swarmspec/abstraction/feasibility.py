@@ -25,6 +25,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field, replace
+from enum import StrEnum
 from typing import Any, Protocol, TypeVar
 
 import numpy as np
@@ -34,12 +35,28 @@ from swarmspec.abstraction import moves
 from swarmspec.abstraction.dfts import DIRECTIONS, Dfts
 from swarmspec.abstraction.moves import MoveChecker, Outcome, Start, worst_starts
 from swarmspec.abstraction.outcomes import OutcomeStore, Stored
-from swarmspec.controller.program import NOT_ADMISSIBLE, Box, cells_overlapping, disc_bounds
+from swarmspec.controller.program import (
+    NOT_ADMISSIBLE,
+    Box,
+    Cell,
+    Edge,
+    State,
+    cells_overlapping,
+    disc_bounds,
+)
 from swarmspec.controller.runtime import slot_assignment
 from swarmspec.mission import Mission
 
-State = tuple[tuple[int, int], str]
-Edge = tuple[State, State]
+
+class FailureReason(StrEnum):
+    """Why the QP stage dropped a move; the value is the word reports and JSON show."""
+
+    SLOW = "slow"
+    """The swarm does not arrive within settle_time."""
+    STUCK = "stuck"
+    """The controller stops, or the swarm stands still, before arriving."""
+    HANDOVER = "handover"
+    """The swarm arrives without handing over to the move's box: some robot never entered it."""
 
 
 @dataclass(frozen=True)
@@ -55,13 +72,12 @@ class Failure:
     """The start itself."""
 
     @property
-    def reason(self) -> str:
-        """"stuck", "handover" or "slow"."""
+    def reason(self) -> FailureReason:
         if self.outcome.stuck:
-            return "stuck"
+            return FailureReason.STUCK
         if self.outcome.arrived is not None and not self.outcome.handover:
-            return "handover"
-        return "slow"
+            return FailureReason.HANDOVER
+        return FailureReason.SLOW
 
 
 @dataclass(frozen=True)
@@ -286,7 +302,7 @@ class StrategyLike(Protocol):
     def outputs(self) -> Sequence[State]: ...
 
     @property
-    def initial(self) -> Sequence[tuple[tuple[int, int], int]]: ...
+    def initial(self) -> Sequence[tuple[Cell, int]]: ...
 
     def successors(self, node: int) -> Sequence[int]: ...
 

@@ -28,9 +28,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from swarmspec.abstraction.outcomes import OutcomeStore, Stored
-from swarmspec.controller.program import Box
-from swarmspec.controller.runtime import QP_MODES, Refinement, inside, qp_mode
-from swarmspec.mission import Cell, Mission
+from swarmspec.controller.program import Box, QpMode, State
+from swarmspec.controller.runtime import Refinement, inside, qp_mode
+from swarmspec.mission import Mission
 
 DT = 0.02
 """Time step of the check [s]: the barriers are exact in discrete time up to 1/max_barrier_rate."""
@@ -44,8 +44,6 @@ CELL = (0, 0)
 """The source cell every move is simulated at (`MoveChecker.outcome`)."""
 ROW_TOLERANCE = 1e-7
 """Slack allowed when replaying a free-space step against a box's rows [m/s]."""
-
-State = tuple[Cell, str]
 
 
 @dataclass(frozen=True)
@@ -84,7 +82,7 @@ class Outcome:
     handover: bool
     """Every robot entered the move's box before arrival."""
     modes: tuple[int, ...]
-    """Steps per QP mode (`QP_MODES`: certified, uncertified, fallback, stop)."""
+    """Steps per QP mode, indexed by `QpMode` (certified, uncertified, fallback, stop)."""
     distance: float
     """Centroid distance to the target at the start [m]."""
 
@@ -202,8 +200,8 @@ class MoveChecker:
     def start_positions(self, a: State, start: Start) -> np.ndarray:
         """Absolute robot positions of `start` at the source state `a`."""
         centre = self.mission.grid.center(a[0])
-        return self._bent[a[1]][start.deformation] + (centre[0] + start.offset[0],
-                                                      centre[1] + start.offset[1])
+        return np.asarray(self._bent[a[1]][start.deformation]
+                          + (centre[0] + start.offset[0], centre[1] + start.offset[1]))
 
     def outcome(self, a: State, b: State, start: Start, old: Box | None) -> Outcome | None:
         """How a -> b goes from `start` with `old` the box in force at arrival (None: the
@@ -275,7 +273,7 @@ class MoveChecker:
         ref.steer(b, new, x0)
         x = np.array(x0, dtype=float)
         xs, us = [], []
-        modes = [0] * len(QP_MODES)
+        modes = [0] * len(QpMode)
         arrived = handover = None
         stuck = False
         for k in range(int(self.limit / DT + 1e-9) + 1):
@@ -331,7 +329,7 @@ def decoded(stored: Stored | None) -> Outcome | None:
     numbers = (int, float)
     if not (arrived is None or isinstance(arrived, numbers)) or not isinstance(
             distance, numbers) or not isinstance(stuck, bool) or not isinstance(
-            handover, bool) or not isinstance(modes, list) or len(modes) != len(QP_MODES) \
+            handover, bool) or not isinstance(modes, list) or len(modes) != len(QpMode) \
             or not all(isinstance(m, int) for m in modes):
         return None
     return Outcome(None if arrived is None else float(arrived), stuck, handover,

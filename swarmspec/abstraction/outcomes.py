@@ -10,12 +10,25 @@ decide it. That shared part is the store's fingerprint; each fingerprint has a f
 would give (floats round-trip through JSON exactly), so a mission checks to the same output
 with or without the store; tests check that.
 
+The code in the fingerprint is not a hand-written list: it is every swarmspec module that
+the modules writing answers (`DECIDING`) import, transitively, read off their source with
+`ast` (`deciding_modules`): `import` and `from` statements anywhere in a file (inside
+functions and `if TYPE_CHECKING:` blocks too), relative ones resolved, plus the packages
+Python runs on the way (`swarmspec/__init__.py`, ...). A module added to that graph, such
+as `geometry.py` under `dfts.py`, is covered without anyone remembering to list it;
+`tests/test_outcomes.py` checks the graph against grimp's (the import graph import-linter
+uses). The modules are hashed in sorted order of their names (never their paths), so the
+fingerprint is the same in every process and working directory. Parsing them costs about
+60 ms, so each one's imports are kept in `folder()/imports.json` (`SCANS`) under the hash
+of its bytes and used only while that matches (a warm digest takes about 3 ms).
+
 `SWARMSPEC_FEASIBILITY_STORE=off` in the environment turns it off. A file that cannot be
 read or written is treated as empty: the store only saves time.
 """
 
 from __future__ import annotations
 
+import ast
 import dataclasses
 import hashlib
 import json
@@ -31,12 +44,17 @@ from swarmspec.mission import Mission
 
 FORMAT = 1
 """Bumped when the file layout or the meaning of a key changes."""
-CODE = ("swarmspec.abstraction.feasibility", "swarmspec.abstraction.moves",
-        "swarmspec.abstraction.dfts", "swarmspec.mission", "swarmspec.controller.runtime",
-        "swarmspec.controller.qp", "swarmspec.controller.rows",
-        "swarmspec.controller.program", "swarmspec.controller.params")
-"""The modules whose code decides an answer (the simulation, the verdict over the starts,
-the grouping, the map geometry): any change to them is a new fingerprint."""
+DECIDING = ("swarmspec.abstraction.feasibility", "swarmspec.abstraction.moves")
+"""The modules that produce the stored answers (`moves` the outcomes, `feasibility` the
+verdicts, groups and assignments): they, and every swarmspec module they import
+(`deciding_modules`), decide an answer, and any change to their bytes is a new fingerprint."""
+PACKAGE = "swarmspec"
+SCANS = "imports.json"
+"""The file, in `folder()`, keeping each deciding module's imports by the hash of its bytes:
+parsing them all costs about 60 ms, reading them back about 2 ms."""
+ROOT = Path(__file__).resolve().parent.parent
+"""The folder of the `swarmspec` package (this file's grandparent, whatever the working
+directory)."""
 LIBRARIES = ("numpy", "casadi", "scipy")
 MAX_FILES = 256
 """Fingerprints kept; the least recently written go first."""
@@ -62,16 +80,148 @@ def folder() -> Path:
 
 @cache
 def code_digest() -> str:
-    """The deciding code (`CODE`) and the libraries, as one hash."""
+    """The deciding code (`deciding_modules`) and the libraries, as one hash; "" (do not
+    store) when the code cannot be read."""
+    try:
+        sources = _sources()
+    except (OSError, SyntaxError, ValueError):
+        return ""  # cannot tell which code runs
     digest = hashlib.sha256(f"{FORMAT} {sys.version_info[:3]}".encode())
-    for name in CODE:
-        spec = util.find_spec(name)
-        if spec is None or spec.origin is None:
-            return ""  # cannot tell which code runs: do not store
-        digest.update(Path(spec.origin).read_bytes())
+    for name, data in sorted(sources.items()):
+        digest.update(f"\n{name} {len(data)}\n".encode())
+        digest.update(data)
     for name in LIBRARIES:
         digest.update(f"{name} {_version(name)}".encode())
     return digest.hexdigest()
+
+
+def deciding_modules() -> tuple[str, ...]:
+    """Every swarmspec module that `DECIDING` imports, transitively, and they: sorted."""
+    return tuple(sorted(_sources()))
+
+
+def direct_imports(name: str) -> set[str]:
+    """The swarmspec modules that the module `name` imports itself (not the packages above
+    them, which `_sources` adds)."""
+    _file.cache_clear()
+    path = _file(name)
+    if path is None:
+        raise OSError(f"no source for {name}")
+    return {_module(named) for named in _named(name, path, path.read_bytes())}
+
+
+def _sources() -> dict[str, bytes]:
+    """The bytes of `DECIDING` and of every module they import (at module level or in a
+    function), by module name, and of the packages above each."""
+    _file.cache_clear()
+    where = folder() / SCANS
+    scanner = hashlib.sha256(Path(__file__).read_bytes()).hexdigest()
+    scans = _read_scans(where, scanner)
+    found: dict[str, bytes] = {}
+    rescanned = False
+    waiting = list(DECIDING)
+    while waiting:
+        name = waiting.pop()
+        if name in found:
+            continue
+        path = _file(name)
+        if path is None:
+            raise OSError(f"no source for {name}")
+        found[name] = data = path.read_bytes()
+        stamp = hashlib.sha256(path.name.encode() + b"\0" + data).hexdigest()
+        scan = scans.get(name)
+        if scan is None or scan[0] != stamp:
+            scan = scans[name] = (stamp, sorted(_named(name, path, data)))
+            rescanned = True
+        waiting.extend(_module(named) for named in scan[1])
+        waiting.extend(_parents(name))
+    if rescanned and enabled():
+        _write_scans(where, scanner, {name: scans[name] for name in sorted(found)})
+    return found
+
+
+def _parents(name: str) -> list[str]:
+    """The packages Python runs before the module `name`."""
+    parts = name.split(".")
+    return [".".join(parts[:end]) for end in range(1, len(parts))]
+
+
+@cache
+def _file(name: str) -> Path | None:
+    """The source of the swarmspec module `name`, if there is one (remembered while
+    `_sources` runs)."""
+    parts = name.split(".")
+    if parts[0] != PACKAGE:
+        return None
+    where = ROOT.joinpath(*parts[1:])
+    if (where / "__init__.py").is_file():
+        return where / "__init__.py"
+    module = where.parent / f"{where.name}.py"
+    return module if len(parts) > 1 and module.is_file() else None
+
+
+def _module(named: str) -> str:
+    """The module an import of `named` counts as, as grimp counts it: `named` if it is a
+    module, else the nearest one above (`from a import b` imports the module `a.b` if there
+    is one, else `a`)."""
+    while _file(named) is None and "." in named:
+        named = named.rpartition(".")[0]
+    return named
+
+
+def _named(name: str, path: Path, data: bytes) -> set[str]:
+    """The swarmspec names that the module `name` (at `path`, holding `data`) imports
+    anywhere in its code (`import a.b` names `a.b`, `from a import b` names `a.b`), relative
+    imports made absolute; `_module` says which module each one is."""
+    package = name.split(".") if path.name == "__init__.py" else name.split(".")[:-1]
+    named: set[str] = set()
+    for node in ast.walk(ast.parse(data, str(path))):
+        if isinstance(node, ast.Import):
+            named.update(alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            base = [node.module] if node.module else []
+            if node.level:  # from .. import x: the package, less level - 1 names
+                base = package[:len(package) - node.level + 1] + base
+            named.update(".".join([*base, alias.name]) for alias in node.names)
+    return {n for n in named if _ours(n)}
+
+
+def _ours(name: str) -> bool:
+    return name == PACKAGE or name.startswith(PACKAGE + ".")
+
+
+Scan = tuple[str, list[str]]
+"""A module's stamp (the hash of its file name and bytes) and the names it imports."""
+
+
+def _read_scans(where: Path, scanner: str) -> dict[str, Scan]:
+    """The scans saved by an earlier process, if this very scanner (outcomes.py, by its
+    hash) made them; each is used only while its module's bytes still match its stamp."""
+    try:
+        data = json.loads(where.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return {}
+    if not isinstance(data, dict) or data.get("format") != FORMAT \
+            or data.get("scanner") != scanner or not isinstance(data.get("modules"), dict):
+        return {}
+    scans: dict[str, Scan] = {}
+    for name, scan in data["modules"].items():
+        if isinstance(scan, list) and len(scan) == 2 and isinstance(scan[0], str) \
+                and isinstance(scan[1], list) \
+                and all(isinstance(n, str) and _ours(n) for n in scan[1]):
+            scans[name] = (scan[0], scan[1])
+    return scans
+
+
+def _write_scans(where: Path, scanner: str, scans: dict[str, Scan]) -> None:
+    partial = where.with_name(f".{where.name}.{os.getpid()}")
+    try:
+        where.parent.mkdir(parents=True, exist_ok=True)
+        partial.write_text(json.dumps({"format": FORMAT, "scanner": scanner, "modules": scans},
+                                      sort_keys=True), encoding="utf-8")
+        os.replace(partial, where)
+    except OSError:
+        return  # the next process scans again
 
 
 def _version(library: str) -> str:

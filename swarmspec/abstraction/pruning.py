@@ -15,11 +15,11 @@ from dataclasses import dataclass
 
 from swarmspec.abstraction.dfts import Dfts
 from swarmspec.abstraction.explain import why_missing, why_missing_edge
-from swarmspec.abstraction.feasibility import Abstraction, Edge, Failure
-from swarmspec.abstraction.timing import MAX_SEARCHED_SETTLE_TIME, needed
+from swarmspec.abstraction.feasibility import Abstraction, Failure, FailureReason
+from swarmspec.abstraction.timing import needed
+from swarmspec.controller.program import Edge, State
+from swarmspec.limits import MAX_SEARCHED_SETTLE_TIME
 from swarmspec.mission import Mission
-
-State = tuple[tuple[int, int], str]
 
 
 @dataclass(frozen=True)
@@ -28,8 +28,8 @@ class Cause:
 
     unreachable: tuple[str, ...]
     """Regions of the failing guarantees that the start can no longer reach at all."""
-    reason: str
-    """"slow", "stuck" or "handover": the most common reason among the dropped moves."""
+    reason: FailureReason
+    """The most common reason among the dropped moves."""
     message: str
     fix: str
 
@@ -76,9 +76,9 @@ def describe(mission: Mission, edge: Edge, failure: Failure, count: str = "this 
              ) -> tuple[str, str]:
     """(why the QP stage dropped `edge`, the fix), `count` naming the moves meant."""
     a, b = edge
-    if failure.reason == "slow":
+    if failure.reason == FailureReason.SLOW:
         return _slow(mission, edge, failure, count)
-    if failure.reason == "stuck":
+    if failure.reason == FailureReason.STUCK:
         return (f"{count}: the swarm gets stuck, e.g. {_kind(edge)} at {a[0]} from "
                 f"{failure.start}: the robots block each other or a wall of the move's box",
                 "give the robots room to pass each other: offsets that need no crossing, "
@@ -96,8 +96,7 @@ class PrunedKind:
 
     kind: str
     edges: tuple[Edge, ...]
-    reason: str
-    """"slow", "stuck" or "handover"."""
+    reason: FailureReason
     message: str
     fix: str
 

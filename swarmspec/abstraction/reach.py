@@ -21,14 +21,10 @@ from swarmspec import formula as fm
 from swarmspec.abstraction import dfts as dfts_mod
 from swarmspec.abstraction.dfts import DIRECTIONS, Dfts, region_table
 from swarmspec.abstraction.explain import why_missing
+from swarmspec.controller.program import Edge, StateKey
+from swarmspec.limits import MAX_GOAL_VALUATIONS
 from swarmspec.mission import Cell, Clause, Mission, OnlyRule
 
-StateKey = tuple[int, int, int]
-"""(formation index, column, row)."""
-Edge = tuple[tuple[Cell, str], tuple[Cell, str]]
-
-MAX_GOAL_VALUATIONS = 4096
-"""A goal is evaluated once per valuation of the inputs it mentions, up to this many."""
 SHOWN = 6
 """Cells listed in a message before '...'."""
 
@@ -64,7 +60,7 @@ def goal_table(mission: Mission, body: fm.Formula) -> np.ndarray:
     if np.prod([len(d) for d in domains]) > MAX_GOAL_VALUATIONS:
         return np.ones(shape, dtype=bool)  # too many to list: every state may satisfy it
     out = np.zeros(shape, dtype=bool)
-    algebra = fm.bitwise(lambda v: np.full(shape, v), np.equal)
+    algebra: fm.Algebra[np.ndarray] = fm.bitwise(lambda v: np.full(shape, v), np.equal)
     for values in product(*domains):
         env: dict[str, object] = dict(zip(names, values, strict=True))
 

@@ -26,18 +26,17 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from swarmspec.controller.params import QpParams, param_specs
+from swarmspec.limits import MAX_SEARCHED_SETTLE_TIME
 from swarmspec.mission import Mission
 
 if TYPE_CHECKING:  # `lint` needs the closed-form bound only, not the QP (nor casadi)
-    from swarmspec.abstraction.moves import Start, State
+    from swarmspec.abstraction.moves import Start
+    from swarmspec.controller.program import State
 
 GRID = 512
 """Distances at which the certificate bound is evaluated along a move."""
 BISECTIONS = 10
 
-MAX_SEARCHED_SETTLE_TIME = 120.0
-"""Longest settle_time the explanation tries: every try simulates the move for that long, at
-the QP's step (a fuzzed mission at 0.0009 m/s needed 963 s, and `check` took 96 s)."""
 
 
 def certificate_time(params: QpParams, distance: float, speed: float | None = None) -> float:

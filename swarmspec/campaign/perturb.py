@@ -14,12 +14,12 @@ import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 
+from swarmspec.limits import MAX_GRID_POINTS
 from swarmspec.simulation.disturbance import Disturbance, DisturbanceError
 
 Levels = tuple[tuple[str, float], ...]
 """One grid point: (key, level) pairs in PERTURBATIONS order, nominal levels left out."""
 
-MAX_GRID_POINTS = 1000
 
 
 class PerturbError(ValueError):

@@ -20,6 +20,7 @@ from swarmspec.cli.common import (
     EXIT_ERRORS,
     EXIT_OK,
     add_command,
+    add_format,
     load,
     print_why,
     warn_if_vacuous,
@@ -44,10 +45,9 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     p = add_command(sub, "check", "synthesize a strategy: is the mission realizable?", run,
                     EXAMPLES)
     p.add_argument("file", metavar="FILE", help="a .swarm file, or - for standard input")
-    p.add_argument("--backend", choices=tuple(BACKENDS), default="omega",
+    p.add_argument("--backend", choices=tuple(BACKENDS), default="bdd",
                    help="; ".join(f"{name}: {b.description}" for name, b in BACKENDS.items()))
-    p.add_argument("--format", choices=("text", "json"), default="text",
-                   help="text (default) or json (one document, docs/cli-output.schema.json)")
+    add_format(p)
     add_stdin_filename(p)
 
 

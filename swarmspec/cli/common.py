@@ -30,7 +30,7 @@ if TYPE_CHECKING:
     from swarmspec.synthesis import SynthesisResult
 
 __all__ = ["DT", "DURATION", "EXIT_CANNOT_RUN", "EXIT_ERRORS", "EXIT_OK", "SEED", "STDIN",
-           "add_command", "add_dt", "add_duration", "display_name", "error", "expand",
+           "add_command", "add_dt", "add_duration", "add_format", "display_name", "error", "expand",
            "in_range", "load", "print_why", "read_input", "realizable", "simulation_problem",
            "synthesized", "warn_if_vacuous"]
 
@@ -58,6 +58,12 @@ DURATION = Param(None, "simulated time", unit="s", minimum=0.0, exclusive=True,
 DT = Param(None, "integration step", unit="s", minimum=0.0, exclusive=True, maximum=1.0)
 SEED = Param(None, "seed of the random environment", kind="integer", minimum=0,
              maximum=2**32 - 1)
+
+
+def add_format(p: argparse.ArgumentParser, text: str = "text (default)") -> None:
+    """`--format text|json`: `text` is described by `text`, json is one document."""
+    p.add_argument("--format", choices=("text", "json"), default="text",
+                   help=f"{text} or json (one document, docs/cli-output.schema.json)")
 
 
 def add_duration(p: argparse.ArgumentParser, what: str = "simulated seconds") -> None:

@@ -15,13 +15,14 @@ from typing import TYPE_CHECKING, Any
 
 from swarmspec import pipeline
 from swarmspec.cli.check import reason_json
-from swarmspec.cli.common import EXIT_ERRORS, EXIT_OK, add_command, load
+from swarmspec.cli.common import EXIT_ERRORS, EXIT_OK, add_command, add_format, load
 from swarmspec.cli.lint import add_stdin_filename
 from swarmspec.cli.output import Output, envelope
 from swarmspec.mission import Clause, Mission
 
 if TYPE_CHECKING:
-    from swarmspec.synthesis.counter import Play, Position, Valuation
+    from swarmspec.controller.program import State, Valuation
+    from swarmspec.synthesis.counter import Play, Position
     from swarmspec.synthesis.reasons import Diagnosis
 
 EXAMPLES = """\
@@ -47,12 +48,8 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     query.add_argument("--move", metavar='"(c,r) F -> (c,r) G"',
                        help="why this move is absent from the abstraction")
     p.add_argument("--plot", metavar="OUT.png", help="draw the counter-play on the map")
-    p.add_argument("--format", choices=("text", "json"), default="text",
-                   help="text (default) or json (one document, docs/cli-output.schema.json)")
+    add_format(p)
     add_stdin_filename(p)
-
-
-State = tuple[tuple[int, int], str]
 
 
 def parse_state(text: str) -> State | None:

@@ -16,6 +16,7 @@ from swarmspec.cli.common import (
     EXIT_OK,
     STDIN,
     add_command,
+    add_format,
     display_name,
     expand,
     read_input,
@@ -48,8 +49,7 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
                    help="write nothing; exit 1 if a file is not formatted")
     p.add_argument("--diff", action="store_true",
                    help="write nothing; print a unified diff of the changes on stdout")
-    p.add_argument("--format", choices=("text", "json"), default="text",
-                   help="text (default) or json (one document, docs/cli-output.schema.json)")
+    add_format(p)
     add_stdin_filename(p)
 
 

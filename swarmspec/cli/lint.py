@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 
 from swarmspec import pipeline
-from swarmspec.cli.common import EXIT_OK, STDIN, add_command, expand, load
+from swarmspec.cli.common import EXIT_OK, STDIN, add_command, add_format, expand, load
 from swarmspec.cli.output import Output, envelope
 from swarmspec.diagnostics import summary
 
@@ -23,9 +23,7 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     p = add_command(sub, "lint", "check .swarm files and report every problem", run, EXAMPLES)
     p.add_argument("files", nargs="+", metavar="FILE",
                    help="a .swarm file, a directory of them, or - for standard input")
-    p.add_argument("--format", choices=("text", "json"), default="text",
-                   help="text (default, with source excerpts) or json (one document, "
-                        "docs/cli-output.schema.json)")
+    add_format(p, "text (default, with source excerpts)")
     add_stdin_filename(p)
     p.add_argument("-v", "--verbose", action="store_true",
                    help="also say which GR(1) class (init, safety, liveness) each assume "

@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 from swarmspec import frontend, monitor, record
-from swarmspec.cli.common import add_command
+from swarmspec.cli.common import add_command, add_format
 from swarmspec.cli.output import Output, envelope, run_reported
 
 
@@ -19,8 +19,7 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
                     "the mission cannot be read\n")
     p.add_argument("run_dir", metavar="RUN_DIR")
     p.add_argument("--mission", metavar="FILE", help="default: the run's mission file")
-    p.add_argument("--format", choices=("text", "json"), default="text",
-                   help="text (default) or json (one document, docs/cli-output.schema.json)")
+    add_format(p)
 
 
 def find_mission(run_dir: Path, mission_file: str) -> Path:

@@ -19,6 +19,7 @@ from swarmspec.cli.common import EXIT_OK, add_command, in_range, load
 from swarmspec.cli.explain import inputs_text, position_text
 from swarmspec.cli.output import Output, envelope
 from swarmspec.controller.params import Param
+from swarmspec.limits import MAX_LISTED, MAX_MAP_COLUMNS
 from swarmspec.mission import Mission
 
 EXAMPLES = """\
@@ -28,12 +29,8 @@ examples:
   printf '2\\n2\\nq\\n' | swarmspec play specs/paper_case.swarm
 """
 
-MAX_MAP_COLUMNS = 40
-"""Wider maps are not drawn (the state is still named)."""
 STEPS = Param(None, "turns", kind="integer", minimum=1, maximum=100_000)
 """`--steps`, checked like the other commands' arguments (argparse, exit code 2)."""
-MAX_LISTED = 32
-"""Input valuations listed per turn; beyond, type them as NAME=VALUE ..."""
 
 
 def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:

@@ -15,6 +15,7 @@ from swarmspec.cli.common import (
     add_command,
     add_dt,
     add_duration,
+    add_format,
     in_range,
     load,
     simulation_problem,
@@ -62,8 +63,7 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
                         "folder, ~/.cache/swarmspec)")
     p.add_argument("--plot", action="store_true", help="write the PNG figures")
     p.add_argument("--gif", action="store_true", help="write an animation (run.gif)")
-    p.add_argument("--format", choices=("text", "json"), default="text",
-                   help="text (default) or json (one document, docs/cli-output.schema.json)")
+    add_format(p)
 
 
 class _Progress(AbstractContextManager["_Progress"]):

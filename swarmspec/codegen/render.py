@@ -231,7 +231,8 @@ def render_module(mission: Mission, strategy: Strategy, *, module_name: str,
 
 
 def render_json(mission: Mission, strategy: Strategy, *, source_file: str) -> str:
-    """The strategy and parameters for non-Python consumers (docs/controller-json.md)."""
+    """The strategy and parameters for non-Python consumers (docs/controller.md, "The JSON
+    artifact")."""
     t = tables(mission, strategy)
     document = {
         "format": "swarmspec-controller",

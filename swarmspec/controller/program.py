@@ -11,6 +11,7 @@ import itertools
 import math
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
+from enum import IntEnum
 from typing import Any
 
 import numpy as np
@@ -20,9 +21,6 @@ NOT_ADMISSIBLE = -1
 
 ENTERED, NEW = 0, 1
 """What a choice tests: the inputs its node was entered with, or the new inputs."""
-
-Valuation = tuple[int, ...]
-"""Input values as indices into the inputs' domains, in input order."""
 
 Choice = tuple[int, int, tuple[int, ...]]
 """(input index, ENTERED or NEW, one reference per value of that input's domain)."""
@@ -35,12 +33,48 @@ PLACEMENT_TOLERANCE = 1e-3
 """Metres a robot's disc may reach into an obstacle or past the workspace edge, or two robots
 come closer than `separation`, when positions are handed to the controller (measurements are
 not exact; the monitor judges runs with the same margin)."""
-"""Metres by which a box may overlap a cell and still count as only touching it (so that
-0.45 + 0.05 == 0.5 is touching)."""
 
+# -- the types every stage passes on (defined here only: this file is embedded verbatim) ----
 Cell = tuple[int, int]
+"""A grid cell (column, row); (0, 0) is the lower-left one."""
+State = tuple[Cell, str]
+"""An abstract state of the DFTS: (cell, formation name)."""
+Edge = tuple[State, State]
+"""An abstract move a -> b of the DFTS (a formation switch when the names differ)."""
+StateKey = tuple[int, int, int]
+"""An abstract state as indices: (formation index, column, row)."""
+Valuation = tuple[int, ...]
+"""Input values as indices into the inputs' domains, in input order."""
 Box = tuple[float, float, float, float]
 """An axis-aligned box (xmin, ymin, xmax, ymax) in metres."""
+
+
+class QpMode(IntEnum):
+    """What one control step was; the value is the step's code in run records (here, not in
+    runtime.py, so that `record` reads it without loading the QP)."""
+
+    CERTIFIED = 0
+    """The QP under its fixed-time certificate (delta1 <= 0)."""
+    UNCERTIFIED = 1
+    """The QP without the certificate."""
+    FALLBACK = 2
+    """The safety fallback (the QP itself failed)."""
+    STOP = 3
+    """A stop (u = 0): neither the QP nor the fallback gave a valid command."""
+
+    @property
+    def label(self) -> str:
+        """The mode's name in run records and `QP_MODES`."""
+        return self.name.lower()
+
+    @property
+    def counter(self) -> str:
+        """The key of `Controller.stats` that counts the steps in this mode."""
+        return {QpMode.FALLBACK: "fallbacks", QpMode.STOP: "qp_failures"}.get(self, self.label)
+
+
+QP_MODES = tuple(mode.label for mode in QpMode)
+"""The modes' names, indexed by their codes."""
 
 
 def disc_bounds(points: np.ndarray, radius: float) -> Box:
@@ -230,12 +264,12 @@ class Program:
         return np.asarray(self.formation_offsets[self.formation_names.index(formation)],
                           dtype=float)
 
-    def nominal(self, state: tuple[Cell, str]) -> np.ndarray:
+    def nominal(self, state: State) -> np.ndarray:
         """Robot positions (r, 2) of abstract state (cell, formation): centre plus offsets."""
         cell, formation = state
         return self.workspace.place(cell, self.offsets(formation))
 
-    def output(self, node: int) -> tuple[Cell, str]:
+    def output(self, node: int) -> State:
         c, r, f = self.outputs[node]
         return ((c, r), self.formation_names[f])
 

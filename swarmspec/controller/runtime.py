@@ -20,7 +20,10 @@ from swarmspec.controller.program import (
     NOT_ADMISSIBLE,
     PLACEMENT_TOLERANCE,
     Box,
+    Edge,
     Program,
+    QpMode,
+    State,
     Valuation,
     Workspace,
 )
@@ -57,21 +60,13 @@ def _check_value(name: str, value: object, domain: tuple[object, ...]) -> object
     raise ValueError(f"input '{name}' must be one of {allowed}; got {value!r}")
 
 
-State = tuple[tuple[int, int], str]
-"""An abstract state (cell, formation name)."""
-
-QP_MODES = ("certified", "uncertified", "fallback", "stop")
-"""What one control step was: the QP under its fixed-time certificate, the QP without it, the
-safety fallback, or a stop (index = the mode's code in run records)."""
-
-
-def qp_mode(result: QpResult) -> int:
-    """The index into QP_MODES of one QP result."""
+def qp_mode(result: QpResult) -> QpMode:
+    """What the step of one QP result was."""
     if not result.ok:
-        return 3
+        return QpMode.STOP
     if result.fallback:
-        return 2
-    return 0 if result.certified else 1
+        return QpMode.FALLBACK
+    return QpMode.CERTIFIED if result.certified else QpMode.UNCERTIFIED
 
 
 def _point(p: np.ndarray) -> str:
@@ -182,7 +177,7 @@ class Refinement:
         self.offsets = np.zeros((params.robots, 2))
         self.assignment: tuple[int, ...] = tuple(range(params.robots))
         """Robot i -> the slot of the target formation it is steered to."""
-        self._boxes: dict[tuple[State, State], Box] = {}
+        self._boxes: dict[Edge, Box] = {}
 
     @property
     def qp(self) -> FormationQp:
@@ -442,5 +437,5 @@ class SwarmController:
         result = self.refinement.command(x)
         self.last_qp = result
         self.stats["qp_solves"] += 1
-        self.stats[("certified", "uncertified", "fallbacks", "qp_failures")[qp_mode(result)]] += 1
+        self.stats[qp_mode(result).counter] += 1
         return result.u

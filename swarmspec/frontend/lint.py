@@ -11,9 +11,10 @@ import itertools
 from collections.abc import Callable, Iterator
 
 from swarmspec import formula as fm
+from swarmspec.controller.program import State
 from swarmspec.diagnostics import Diagnostic, Note, error, info, warning
 from swarmspec.frontend import syntax as sx
-from swarmspec.limits import MAX_TRUTH_TABLE_ATOMS
+from swarmspec.limits import MAX_START_CELLS, MAX_TRUTH_TABLE_ATOMS
 from swarmspec.mission import OBSTACLE, ClauseKind, Mission
 
 Check = Callable[[sx.File, Mission], Iterator[Diagnostic]]
@@ -106,8 +107,6 @@ def _lookup(env: dict[tuple[bool, str], bool]) -> Callable[[fm.Atom | fm.Compare
     return leaf
 
 
-MAX_START_CELLS = 64
-"""W707 asks whether the start meets every liveness guarantee only for starts this small."""
 
 
 class Budget:
@@ -217,8 +216,7 @@ def _label_patterns(mission: Mission) -> dict[frozenset[str], tuple[int, int]]:
     return dict(sorted(patterns.items(), key=lambda item: item[1]))
 
 
-def _falsified_at(mission: Mission, body: fm.Formula, budget: Budget
-                  ) -> tuple[tuple[int, int], str] | None:
+def _falsified_at(mission: Mission, body: fm.Formula, budget: Budget) -> State | None:
     """A state (free cell, formation) at which no inputs, current or next, make `body`
     true: there the swarm alone breaks it (inputs treated as independent, so this errs
     towards not reporting)."""

@@ -38,8 +38,13 @@ class Positions:
 
     def position(self, line: int, column: int) -> types.Position:
         """A 1-based line and character column as a protocol position."""
-        return self.codec.position_to_client_units(
-            self.lines, ServerTextPosition(max(line - 1, 0), max(column - 1, 0)))
+        row, character = max(line - 1, 0), max(column - 1, 0)
+        if row < len(self.lines) and self.lines[row].isascii():
+            # one code unit per character in every encoding: the codec would count them one
+            # by one, in Python, and a 4,000-value input line made rename take minutes
+            return types.Position(row, min(character, len(self.lines[row])))
+        return self.codec.position_to_client_units(self.lines,
+                                                   ServerTextPosition(row, character))
 
     def range(self, span: Span) -> types.Range:
         return types.Range(self.position(span.line, span.column),

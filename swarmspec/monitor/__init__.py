@@ -34,7 +34,6 @@ from swarmspec.monitor.report import (
     EXCUSED,
     FAILURE,
     INFO,
-    MAX_FINDINGS_PER_CHECK,
     SEVERITIES,
     WARNING,
     CheckRow,
@@ -51,7 +50,7 @@ from swarmspec.monitor.word import liveness_horizon, moves
 from swarmspec.record import Run
 
 __all__ = ["CHECK_ORDER", "EXCUSED", "FAILURE", "GEOMETRY_TOLERANCE", "INFO",
-           "MAX_FINDINGS_PER_CHECK", "SETTLE_ALLOWANCE", "SEVERITIES", "SPEED_TOLERANCE",
+           "SETTLE_ALLOWANCE", "SEVERITIES", "SPEED_TOLERANCE",
            "WARNING", "CheckRow", "Finding", "LivenessStat", "MonitorReport", "check",
            "exit_code", "holds", "liveness_horizon", "moves", "render_table",
            "report_json"]

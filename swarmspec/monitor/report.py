@@ -11,10 +11,11 @@ import textwrap
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
+from swarmspec.limits import MAX_FINDINGS_PER_CHECK
+
 FAILURE, WARNING, EXCUSED, INFO = "failure", "warning", "excused", "info"
 SEVERITIES = (FAILURE, WARNING, EXCUSED, INFO)
 
-MAX_FINDINGS_PER_CHECK = 25
 
 CHECK_ORDER = ("record", "start", "init", "assumptions", "safety", "only", "liveness",
                "separation", "obstacles", "boundary", "speed", "motion", "settle", "arrival",

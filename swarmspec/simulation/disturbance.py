@@ -104,7 +104,7 @@ class Plant:
         """Positions as the controller's sensors report them."""
         if not self.disturbance.noise:
             return x
-        return x + self._rng.normal(0.0, self.disturbance.noise, x.shape)
+        return np.asarray(x + self._rng.normal(0.0, self.disturbance.noise, x.shape))
 
     def command(self, u: np.ndarray) -> None:
         """A new command from the controller: the velocity the actuators will try to give."""
@@ -129,7 +129,7 @@ class Plant:
             v = v.copy()
             v[too_fast] *= (self.top_speed / speed[too_fast])[:, None]
         self._velocity = v
-        return x + self.dt * v
+        return np.asarray(x + self.dt * v)
 
 
 class _SampledController:

@@ -21,14 +21,12 @@ from typing import Any
 
 from swarmspec import formula as fm
 from swarmspec.formula import Value
-from swarmspec.limits import MAX_FILE_BYTES
+from swarmspec.limits import MAX_FILE_BYTES, MAX_JSON_DEPTH, MAX_PROBLEMS
 from swarmspec.mission import ClauseKind, Input, Mission
 from swarmspec.source import SourceError, read_text
 
 Inputs = dict[str, Value]
 
-MAX_PROBLEMS = 10
-"""Most problems one scenario error lists."""
 
 
 class ScenarioError(Exception):
@@ -86,10 +84,6 @@ def mission_schema(mission: Mission) -> dict[str, Any]:
     return schema
 
 
-MAX_JSON_DEPTH = 32
-"""Deepest nesting of lists and objects read (a scenario needs 4): checked before parsing,
-as the C parser's recursion is only bounded by the interpreter's limit, which the TuLiP back
-end raises."""
 
 _BRACKET_OR_STRING = re.compile(r'"(?:\\.|[^"\\])*"|[\[\]{}]')
 

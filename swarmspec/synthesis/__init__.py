@@ -1,11 +1,13 @@
 """Synthesis: from a mission and its abstraction to an explicit strategy (or an explanation).
 
-Back ends (`BACKENDS`): "omega" (the default) solves the GR(1) game as BDDs
+Back ends (`BACKENDS`): "bdd" (the default) solves the GR(1) game as BDDs
 in CUDD with swarmspec's own fixpoint (`bdd_game.py`, `fixpoint.py`; inputs
 stay symbolic); below `EXPLICIT_LIMIT` it cross-checks the winning set
 against the explicit game, above it the BDD path alone decides. "explicit"
 uses the numpy game alone (`explicit.py`, which lists every input valuation);
-"tulip" runs TuLiP as a reference (`tulip_backend.py`, realizability only).
+"omega" solves an independently built game with omega's own GR(1) solver
+(`omega_backend.py`, realizability and a symbolic transducer); "tulip" runs
+TuLiP as a reference (`tulip_backend.py`, realizability only).
 An unknown back end is refused before any work. The strategy is extracted
 from either engine's layers (`extract.py`); an unrealizable mission gets an
 explanation with a minimal core (`core.py`).
@@ -38,7 +40,7 @@ __all__ = ["BACKENDS", "EXPLICIT_LIMIT", "EXPLICIT_MAX", "Explanation", "GameToo
            "SynthesisResult", "UnknownBackend", "check_backend", "synthesize"]
 
 EXPLICIT_LIMIT = 2_000
-"""The omega back end cross-checks against the explicit game when DFTS states x input
+"""The bdd back end cross-checks against the explicit game when DFTS states x input
 valuations^2 (the explicit game's size) is at most this; above, the BDD path alone decides."""
 
 
@@ -131,7 +133,7 @@ def _cross_check(engine: SymbolicEngine, solved: Any, explicit: ExplicitEngine) 
 
 def _game(mission: Mission, abstraction: Abstraction, backend: str, cross_check: bool,
           progress: Progress | None = None) -> SynthesisResult:
-    """The omega and explicit back ends: solve, explain or extract the strategy."""
+    """The bdd and explicit back ends: solve, explain or extract the strategy."""
     clock = Stopwatch(abstraction.timings)
     d = abstraction.dfts
     details: dict[str, Any] = {"pruned_moves": len(abstraction.pruned.edges),
@@ -150,7 +152,7 @@ def _game(mission: Mission, abstraction: Abstraction, backend: str, cross_check:
     if missing:
         return result(False, why=Explanation("start-missing", missing))
     engine: SymbolicEngine | ExplicitEngine
-    if backend == "omega":
+    if backend == "bdd":
         _stage(progress, "bdd game")
         engine = SymbolicEngine(mission, d, space, compiler, progress)
         details["bdd_nodes_dfts"] = len(engine.rel)
@@ -234,21 +236,34 @@ def _tulip(mission: Mission, abstraction: Abstraction, backend: str,
     return tulip_backend.synthesize(mission, abstraction.dfts).as_result()
 
 
+def _omega(mission: Mission, abstraction: Abstraction, backend: str,
+           cross_check: bool, progress: Progress | None = None) -> SynthesisResult:
+    from swarmspec.synthesis import omega_backend
+
+    return omega_backend.synthesize(mission, abstraction.dfts).as_result()
+
+
 @dataclass(frozen=True)
 class Backend:
     """A way to solve the game."""
 
     description: str
     run: Callable[[Mission, Abstraction, str, bool, Progress | None], SynthesisResult]
+    explains: bool = True
+    """Whether an unrealizable verdict comes with the guarantee core that `explain`, the
+    reason classes and the counter-play start from."""
 
 
 BACKENDS: dict[str, Backend] = {
-    "omega": Backend("the BDD game (dd/CUDD, inputs symbolic) solved by swarmspec's GR(1) "
+    "bdd": Backend("the BDD game (dd/CUDD, inputs symbolic) solved by swarmspec's GR(1) "
                      "fixpoint, cross-checked against the explicit game on small games "
                      "(default)", _game),
     "explicit": Backend("the explicit numpy game alone", _game),
+    "omega": Backend("omega's own GR(1) solver and strategy construction (omega.games.gr1), "
+                     "a second symbolic engine (realizability and transducer size)", _omega,
+                     explains=False),
     "tulip": Backend("TuLiP, the reference tool (slow; realizability and strategy size)",
-                     _tulip),
+                     _tulip, explains=False),
 }
 
 
@@ -263,7 +278,7 @@ def check_backend(backend: str) -> None:
                              f"{', '.join(BACKENDS)}")
 
 
-def synthesize(mission: Mission, backend: str = "omega", cross_check: bool = True,
+def synthesize(mission: Mission, backend: str = "bdd", cross_check: bool = True,
                abstraction: Abstraction | None = None, progress: Progress | None = None
                ) -> SynthesisResult:
     """Synthesize a strategy for `mission` with `backend` (a key of BACKENDS), on its

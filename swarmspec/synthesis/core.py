@@ -15,9 +15,10 @@ from typing import Any
 
 from swarmspec.abstraction.dfts import Dfts
 from swarmspec.abstraction.explain import why_missing
+from swarmspec.controller.program import StateKey
 from swarmspec.mission import Cell, ClauseKind, Mission
 from swarmspec.synthesis.bdd_game import F, Formulas, Space, X, Y
-from swarmspec.synthesis.extract import Solved, StateKey
+from swarmspec.synthesis.extract import Solved
 from swarmspec.synthesis.result import Explanation
 
 Verdict = Callable[[Sequence[int]], Solved]

@@ -27,16 +27,12 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+from swarmspec.controller.program import StateKey, Valuation
+from swarmspec.limits import PLAY_LIMIT
 from swarmspec.synthesis.bdd_game import F, Game, Space, X, Y, cudd, input_var
-from swarmspec.synthesis.extract import StateKey, successors
+from swarmspec.synthesis.extract import successors
 from swarmspec.synthesis.fixpoint import Layers, Operators, Progress, solve
 from swarmspec.synthesis.result import InternalError
-
-Valuation = tuple[int, ...]
-"""Input values as indices into their domains, in declaration order."""
-
-PLAY_LIMIT = 100_000
-"""Steps after which `unroll` gives up (a lasso is always found well before on real maps)."""
 
 
 @dataclass(frozen=True)

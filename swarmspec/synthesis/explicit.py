@@ -2,8 +2,8 @@
 
 It computes the fixpoint layers: for goal j, Y_j^0 = (G_j & cpre Z) | cpre(false),
 Y_j^{r+1} = Y_j^0 | cpre(Y_j^r) (with environment liveness, the X layers of the
-classic construction are added per layer). With the omega back end the explicit
-winning set must equal omega's on existing states: this is checked on every run,
+classic construction are added per layer). With the bdd back end the explicit
+winning set must equal the BDD game's on existing states: this is checked on every run,
 so the two encodings cross-check each other. Strategy extraction (`extract.py`)
 reads the layers.
 """
@@ -19,13 +19,14 @@ import numpy as np
 from swarmspec import formula as fm
 from swarmspec.abstraction import dfts as dfts_mod
 from swarmspec.abstraction.dfts import DIRECTIONS, Dfts
+from swarmspec.controller.program import State
 from swarmspec.mission import Cell, Clause, ClauseKind, Mission
 
 INF = np.iinfo(np.int32).max
 """Rank of a position outside an attractor."""
 
 Leaf = Callable[[fm.Atom | fm.Compare, bool], np.ndarray]
-_ARRAYS = fm.bitwise(np.array, np.equal)
+_ARRAYS: fm.Algebra[np.ndarray] = fm.bitwise(np.array, np.equal)
 
 
 def evaluate(f: fm.Formula, leaf: Leaf, primed: bool = False) -> np.ndarray:
@@ -242,7 +243,7 @@ class ExplicitGame:
         """What the explicit game costs: its triples (position, next valuation)."""
         return self.P * self.V
 
-    def state_of(self, p: int) -> tuple[Cell, str]:
+    def state_of(self, p: int) -> State:
         s = p // self.V
         return ((int(self.st_c[s]), int(self.st_r[s])),
                 self.mission.formation_names[int(self.st_f[s])])

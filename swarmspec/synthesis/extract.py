@@ -31,7 +31,7 @@ from dataclasses import dataclass
 from typing import Any, Protocol, TypeVar
 
 from swarmspec.abstraction.dfts import DIRECTIONS, Dfts
-from swarmspec.controller.program import choice_ref
+from swarmspec.controller.program import StateKey, choice_ref
 from swarmspec.mission import Cell, Mission
 from swarmspec.synthesis.bdd_game import Formulas
 from swarmspec.synthesis.result import InternalError
@@ -39,8 +39,6 @@ from swarmspec.synthesis.strategy import ENTERED, NEW, NOT_ADMISSIBLE, Strategy
 
 T = TypeVar("T")
 
-StateKey = tuple[int, int, int]
-"""(formation index, column, row) of a DFTS state."""
 NodeKey = tuple[StateKey, int]
 """(state, goal) of a strategy node."""
 

@@ -24,6 +24,7 @@ from typing import Any
 
 from swarmspec.abstraction import reach
 from swarmspec.abstraction.dfts import Dfts
+from swarmspec.controller.program import Edge, StateKey
 from swarmspec.diagnostics import Span
 from swarmspec.mission import Cell, Clause, ClauseKind, Mission
 from swarmspec.synthesis.bdd_game import Formulas, Game, Space, formulas
@@ -110,7 +111,7 @@ def cooperative(game: Game) -> Any:
         z = new_z
 
 
-def start_has_play(game: Game, start: reach.StateKey) -> bool:
+def start_has_play(game: Game, start: StateKey) -> bool:
     space = game.space
     init = space.bdd.let(space.state_bits(*start), game.clauses.init_inputs)
     return bool(init & space.bdd.let(space.state_bits(*start), cooperative(game))
@@ -124,7 +125,7 @@ def _game(space: Space, dfts: Dfts, rel: Any, valid: Any, chosen: Sequence[int],
 
 
 def assumption_core(space: Space, dfts: Dfts, rel: Any, valid: Any, chosen: Sequence[int],
-                    start: reach.StateKey) -> list[int]:
+                    start: StateKey) -> list[int]:
     """A minimal set of assumptions (indices) with which no play meets the guarantees
     `chosen` from `start` (deletion-based, like the guarantee core)."""
     core = list(range(len(space.mission.assumptions)))
@@ -158,7 +159,7 @@ def respected(counter: CounterStrategy, play: Play) -> list[int]:
     return out
 
 
-def losing_start(counter: CounterStrategy, starts: Sequence[reach.StateKey]
+def losing_start(counter: CounterStrategy, starts: Sequence[StateKey]
                  ) -> Position | None:
     for state in starts:
         lost = counter.losing_inputs(state)
@@ -167,7 +168,7 @@ def losing_start(counter: CounterStrategy, starts: Sequence[reach.StateKey]
     return None
 
 
-def diagnose(mission: Mission, geometric: Dfts, dfts: Dfts, pruned: Sequence[reach.Edge],
+def diagnose(mission: Mission, geometric: Dfts, dfts: Dfts, pruned: Sequence[Edge],
              why: Explanation, progress: Progress | None = None) -> Diagnosis:
     """The reason class, cores and counter-play of an unrealizable mission (`why` is
     synthesis's explanation, with the guarantee core)."""
@@ -198,7 +199,7 @@ def diagnose(mission: Mission, geometric: Dfts, dfts: Dfts, pruned: Sequence[rea
                      unreachable, counter)
 
 
-def _classify(mission: Mission, geometric: Dfts, dfts: Dfts, pruned: Sequence[reach.Edge],
+def _classify(mission: Mission, geometric: Dfts, dfts: Dfts, pruned: Sequence[Edge],
               core: tuple[Clause, ...], counter: CounterStrategy, start: Position
               ) -> tuple[Reason, reach.Unreachable | None]:
     space, game = counter.space, counter.game
@@ -229,6 +230,6 @@ def _classify(mission: Mission, geometric: Dfts, dfts: Dfts, pruned: Sequence[re
                                   f"still deny {what}"), None
 
 
-def _state_text(mission: Mission, state: reach.StateKey) -> str:
+def _state_text(mission: Mission, state: StateKey) -> str:
     f, c, r = state
     return f"({c},{r}) {mission.formation_names[f]}"

@@ -34,7 +34,7 @@ class SynthesisResult:
     edges: int
     timings: dict[str, float] = field(default_factory=dict)
     explanation: Explanation | None = None
-    backend: str = "omega"
+    backend: str = "bdd"
     details: dict[str, Any] = field(default_factory=dict)
 
     @property

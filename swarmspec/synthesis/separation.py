@@ -19,7 +19,9 @@ from typing import Any
 
 from swarmspec.abstraction import reach
 from swarmspec.abstraction.dfts import Dfts
+from swarmspec.controller.program import StateKey
 from swarmspec.diagnostics import Diagnostic, Note, error, warning
+from swarmspec.limits import MAX_MINIMIZED
 from swarmspec.mission import ClauseKind, Mission
 from swarmspec.synthesis.bdd_game import Game, Space, dfts_relation, formulas
 from swarmspec.synthesis.fixpoint import solve
@@ -27,9 +29,6 @@ from swarmspec.synthesis.reasons import assumption_core, start_has_play
 
 LIMIT = 200_000
 """The largest DFTS (states) the checks run on: 0.3 s on the 256 x 256 benchmark map."""
-MAX_MINIMIZED = 64
-"""Up to this many assumptions the message names a minimal set (one game per assumption);
-beyond, all of them."""
 
 
 def run(mission: Mission, dfts: Dfts) -> list[Diagnostic]:
@@ -56,7 +55,7 @@ def run(mission: Mission, dfts: Dfts) -> list[Diagnostic]:
 
 
 def _forced(space: Space, dfts: Dfts, rel: Any, valid: Any, safety: list[int],
-            assumptions: list[int] | None, start: reach.StateKey) -> bool:
+            assumptions: list[int] | None, start: StateKey) -> bool:
     """The swarm, within its safety guarantees, can force a violation of `assumptions`
     from `start`."""
     clauses = formulas(space, safety, None, assumptions)
@@ -66,7 +65,7 @@ def _forced(space: Space, dfts: Dfts, rel: Any, valid: Any, safety: list[int],
 
 
 def _forcing_core(space: Space, dfts: Dfts, rel: Any, valid: Any, safety: list[int],
-                  start: reach.StateKey) -> list[int]:
+                  start: StateKey) -> list[int]:
     """A minimal set of assumptions the swarm can still force the environment to break
     (deletion-based, like the cores of `core.py` and `reasons.py`)."""
     core = list(range(len(space.mission.assumptions)))
@@ -77,19 +76,19 @@ def _forcing_core(space: Space, dfts: Dfts, rel: Any, valid: Any, safety: list[i
     return core
 
 
-def _won_from(game: Game, z: Any, start: reach.StateKey) -> bool:
+def _won_from(game: Game, z: Any, start: StateKey) -> bool:
     """Every initial input the assumptions allow at `start` lies in `z`."""
     bdd, bits = game.bdd, game.space.state_bits(*start)
     init = bdd.let(bits, game.clauses.init_inputs & game.clauses.input_types)
     return bool(init != bdd.false and (init & ~bdd.let(bits, z)) == bdd.false)
 
 
-def _where(mission: Mission, start: reach.StateKey) -> str:
+def _where(mission: Mission, start: StateKey) -> str:
     f, c, r = start
     return f"({c},{r}) {mission.formation_names[f]}"
 
 
-def _cannot_keep(mission: Mission, core: list[int], start: reach.StateKey) -> Diagnostic:
+def _cannot_keep(mission: Mission, core: list[int], start: StateKey) -> Diagnostic:
     clauses = [mission.assumptions[i] for i in core] or list(mission.assumptions)
     first, rest = clauses[0], clauses[1:]
     declared = [f"'{i.name}'" for i in mission.inputs if i.initial is not None] \
@@ -110,7 +109,7 @@ def _cannot_keep(mission: Mission, core: list[int], start: reach.StateKey) -> Di
         suggestion="weaken or remove one of them")
 
 
-def _not_separated(mission: Mission, core: list[int], start: reach.StateKey) -> Diagnostic:
+def _not_separated(mission: Mission, core: list[int], start: StateKey) -> Diagnostic:
     clauses = [mission.assumptions[i] for i in core]
     first, rest = clauses[0], clauses[1:]
     return warning(

@@ -22,12 +22,16 @@ from dataclasses import dataclass
 from swarmspec.controller.program import ENTERED as ENTERED
 from swarmspec.controller.program import NEW as NEW
 from swarmspec.controller.program import NOT_ADMISSIBLE as NOT_ADMISSIBLE
-from swarmspec.controller.program import Choice, Valuation, admissible, choice_index, follow
+from swarmspec.controller.program import (
+    Cell,
+    Choice,
+    State,
+    Valuation,
+    admissible,
+    choice_index,
+    follow,
+)
 from swarmspec.formula import Value
-from swarmspec.mission import Cell
-
-AbstractState = tuple[Cell, str]
-"""(cell, formation name)."""
 
 
 @dataclass(frozen=True)
@@ -35,7 +39,7 @@ class Strategy:
     input_names: tuple[str, ...]
     input_domains: tuple[tuple[Value, ...], ...]
 
-    outputs: tuple[AbstractState, ...]
+    outputs: tuple[State, ...]
     """Node -> the abstract state it holds."""
 
     goals: tuple[int, ...]

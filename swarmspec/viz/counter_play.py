@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.lines import Line2D
 
+from swarmspec.controller.program import Valuation
 from swarmspec.mission import Mission
 from swarmspec.synthesis.counter import Play
 from swarmspec.viz.plots import (
@@ -23,7 +24,7 @@ from swarmspec.viz.plots import (
 LOOP_COLOR = "#c0392b"
 
 
-def _inputs(mission: Mission, valuation: tuple[int, ...]) -> str:
+def _inputs(mission: Mission, valuation: Valuation) -> str:
     return ", ".join(f"{i.name}={str(i.domain[v]).lower()}"
                      for i, v in zip(mission.inputs, valuation, strict=True))
 

@@ -11,7 +11,8 @@ from collections.abc import Iterator, Sequence
 from typing import Any
 
 from swarmspec.abstraction.dfts import Dfts
-from swarmspec.controller.program import choice_index
+from swarmspec.abstraction.feasibility import FailureReason
+from swarmspec.controller.program import State, choice_index
 from swarmspec.mission import Mission
 from swarmspec.synthesis.strategy import ENTERED, NEW, NOT_ADMISSIBLE, Strategy
 
@@ -21,8 +22,8 @@ STRATEGY_JSON_VERSION = 2
 """Version of the strategy JSON (2: moves read the inputs through decision tables)."""
 
 
-PrunedEdge = tuple[tuple[tuple[int, int], str], tuple[tuple[int, int], str], str, str]
-"""(from state, to state, action, the QP stage's reason: "slow", "stuck" or "handover")."""
+PrunedEdge = tuple[State, State, str, FailureReason]
+"""(from state, to state, action, the QP stage's reason)."""
 
 
 def dfts_data(dfts: Dfts, pruned: Sequence[PrunedEdge] | None = None) -> dict[str, Any]:

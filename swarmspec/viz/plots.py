@@ -32,7 +32,8 @@ from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.patches import Circle, Patch, Rectangle  # noqa: E402
 
-from swarmspec.mission import OBSTACLE, Cell, Mission, Region  # noqa: E402
+from swarmspec.controller.program import State  # noqa: E402
+from swarmspec.mission import OBSTACLE, Mission, Region  # noqa: E402
 from swarmspec.record import Letter, Run  # noqa: E402
 
 HOME_COLOR = "#f7d33c"      # yellow
@@ -214,7 +215,7 @@ def snapshot_indices(run: Run, limit: int = 8) -> list[int]:
         entered = set(b.props) - set(a.props) - set(b.inputs) - {b.formation}
         (events if b.formation != a.formation or (entered and b.cell != a.cell)
          else moves).append(b)
-    chosen: list[tuple[int, tuple[Cell, str] | None]] = \
+    chosen: list[tuple[int, State | None]] = \
         [(0, (word[0].cell, word[0].formation))] if word else [(0, None)]
     seen = {chosen[0][1]}
     for x in events:

@@ -14,6 +14,7 @@ from collections.abc import Iterator
 
 from lark import Token, Tree
 
+from swarmspec import formula as fm
 from swarmspec.diagnostics import Diagnostic, Note, Span, error
 from swarmspec.frontend import syntax as sx
 from swarmspec.frontend.parser.grammar import (
@@ -146,6 +147,15 @@ def too_many_tokens(text: str, file: str) -> Diagnostic | None:
     return None
 
 
+_EXPRESSION = "expression (each operator counts as a level)"
+
+
+def _nested_too_deep(what: str, span: Span) -> Diagnostic:
+    """E005, the same from the scan before parsing and from the parse tree."""
+    return error("E005", f"{what} nested more than {MAX_NESTING} levels deep", span,
+                 suggestion="split the formula into `define` statements")
+
+
 def paren_depth_errors(text: str, file: str) -> list[Diagnostic]:
     """Lines nested deeper than MAX_NESTING, found before parsing (E005): parentheses, runs of
     prefix operators, and chains of binary ones (`a & a & ...` nests one level per `&`).
@@ -159,32 +169,44 @@ def paren_depth_errors(text: str, file: str) -> list[Diagnostic]:
         too_deep = _too_deep(line) if len(line) > MAX_NESTING else None  # else it cannot be
         if too_deep is not None:
             column, what = too_deep
-            found.append(error("E005", f"{what} nested more than {MAX_NESTING} levels deep",
-                               Span.point(file, number, column),
-                               suggestion="split the formula into `define` statements"))
+            found.append(_nested_too_deep(what, Span.point(file, number, column)))
         if len(found) >= MAX_ERRORS:
             break
     return found
 
 
-_TOKEN = re.compile(r"#|<->|->|&|\||!|\(|\)|\[\]|<>|\b(?:and|or|not|next|always|eventually)\b"
-                    r"|[^\s()&|!#<>-]+|\S")
-_LEVEL = {"<->": 1, "->": 2, "|": 3, "or": 3, "&": 4, "and": 4}
+_IS_WORD = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
+_SPELLINGS = [spelling for op in fm.OPERATORS for spelling in op.spellings]
+_WORDS = sorted(s for s in _SPELLINGS if _IS_WORD.fullmatch(s))
+_SYMBOLS = sorted((s for s in _SPELLINGS if not _IS_WORD.fullmatch(s)), key=len, reverse=True)
+_SYMBOL_CHARS = re.escape("".join(sorted(set("".join(_SYMBOLS)))))
+_TOKEN = re.compile("|".join([
+    "#", r"\(", r"\)",
+    *map(re.escape, _SYMBOLS),                   # longest first: `<->` before `->`
+    r"\b(?:" + "|".join(_WORDS) + r")\b",       # `next`, not the start of `nextstep`
+    rf"[^\s()#{_SYMBOL_CHARS}]+",                # any other word or number
+    r"\S",
+]))
+"""The tokens the nesting scan tells apart, read off the operator table: a comment,
+parentheses, every spelling of every operator; anything else is a word or a symbol."""
+_LEVEL = {s: op.precedence for op in fm.OPERATORS if op.arity == 2 for s in op.spellings}
 """Binary operators by precedence: a chain of one level, with no looser operator between,
 nests one level per operator."""
-_PREFIX = frozenset({"!", "not", "next", "always", "eventually", "[]", "<>"})
+_TIGHTEST = max(_LEVEL.values())
+_PREFIX = frozenset(s for op in fm.OPERATORS if op.fixity is fm.Fixity.PREFIX
+                    for s in op.spellings)
 
 
 def _too_deep(line: str) -> tuple[int, str] | None:
     """(1-based column, what) of the first place `line` nests deeper than MAX_NESTING."""
-    groups = [[0] * 5]  # per open parenthesis: chain length of each precedence level
+    groups = [[0] * (_TIGHTEST + 1)]  # per open parenthesis: chain length of each level
     prefix = 0
     for m in _TOKEN.finditer(line):
         token, column = m.group(), m.start() + 1
         if token == "#":
             break
         if token == "(":
-            groups.append([0] * 5)
+            groups.append([0] * (_TIGHTEST + 1))
             if len(groups) - 1 > MAX_NESTING:
                 return column, "parentheses"
         elif token == ")":
@@ -192,13 +214,13 @@ def _too_deep(line: str) -> tuple[int, str] | None:
                 groups.pop()
         elif token in _LEVEL:
             level, counts = _LEVEL[token], groups[-1]
-            counts[level + 1:] = [0] * (4 - level)
+            counts[level + 1:] = [0] * (_TIGHTEST - level)
             counts[level] += 1
             if counts[level] > MAX_NESTING:
-                return column, "expression (each operator counts as a level)"
+                return column, _EXPRESSION
         prefix = prefix + 1 if token in _PREFIX else 0
         if prefix > MAX_NESTING:
-            return column, "expression (each operator counts as a level)"
+            return column, _EXPRESSION
     return None
 
 
@@ -219,11 +241,8 @@ def nesting_errors(tree: Tree[Token], file: str) -> list[Diagnostic]:
         if depth > MAX_NESTING:
             meta = node.meta
             if meta.line not in found:
-                found[meta.line] = error(
-                    "E005", f"expression nested more than {MAX_NESTING} levels deep (each "
-                            "operator counts as a level)",
-                    Span(file, meta.line, meta.column, meta.line, meta.column + 1),
-                    suggestion="split it into `define` statements")
+                found[meta.line] = _nested_too_deep(
+                    _EXPRESSION, Span(file, meta.line, meta.column, meta.line, meta.column + 1))
             continue
         stack.extend((child, depth) for child in node.children)
     return [found[line] for line in sorted(found)]

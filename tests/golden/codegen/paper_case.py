@@ -24,6 +24,7 @@ import os
 import sys
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field, fields
+from enum import IntEnum
 from functools import cache
 from typing import Any, NamedTuple
 
@@ -1005,9 +1006,6 @@ NOT_ADMISSIBLE = -1
 ENTERED, NEW = 0, 1
 """What a choice tests: the inputs its node was entered with, or the new inputs."""
 
-Valuation = tuple[int, ...]
-"""Input values as indices into the inputs' domains, in input order."""
-
 Choice = tuple[int, int, tuple[int, ...]]
 """(input index, ENTERED or NEW, one reference per value of that input's domain)."""
 
@@ -1019,12 +1017,48 @@ PLACEMENT_TOLERANCE = 1e-3
 """Metres a robot's disc may reach into an obstacle or past the workspace edge, or two robots
 come closer than `separation`, when positions are handed to the controller (measurements are
 not exact; the monitor judges runs with the same margin)."""
-"""Metres by which a box may overlap a cell and still count as only touching it (so that
-0.45 + 0.05 == 0.5 is touching)."""
 
+# -- the types every stage passes on (defined here only: this file is embedded verbatim) ----
 Cell = tuple[int, int]
+"""A grid cell (column, row); (0, 0) is the lower-left one."""
+State = tuple[Cell, str]
+"""An abstract state of the DFTS: (cell, formation name)."""
+Edge = tuple[State, State]
+"""An abstract move a -> b of the DFTS (a formation switch when the names differ)."""
+StateKey = tuple[int, int, int]
+"""An abstract state as indices: (formation index, column, row)."""
+Valuation = tuple[int, ...]
+"""Input values as indices into the inputs' domains, in input order."""
 Box = tuple[float, float, float, float]
 """An axis-aligned box (xmin, ymin, xmax, ymax) in metres."""
+
+
+class QpMode(IntEnum):
+    """What one control step was; the value is the step's code in run records (here, not in
+    runtime.py, so that `record` reads it without loading the QP)."""
+
+    CERTIFIED = 0
+    """The QP under its fixed-time certificate (delta1 <= 0)."""
+    UNCERTIFIED = 1
+    """The QP without the certificate."""
+    FALLBACK = 2
+    """The safety fallback (the QP itself failed)."""
+    STOP = 3
+    """A stop (u = 0): neither the QP nor the fallback gave a valid command."""
+
+    @property
+    def label(self) -> str:
+        """The mode's name in run records and `QP_MODES`."""
+        return self.name.lower()
+
+    @property
+    def counter(self) -> str:
+        """The key of `Controller.stats` that counts the steps in this mode."""
+        return {QpMode.FALLBACK: "fallbacks", QpMode.STOP: "qp_failures"}.get(self, self.label)
+
+
+QP_MODES = tuple(mode.label for mode in QpMode)
+"""The modes' names, indexed by their codes."""
 
 
 def disc_bounds(points: np.ndarray, radius: float) -> Box:
@@ -1214,12 +1248,12 @@ class Program:
         return np.asarray(self.formation_offsets[self.formation_names.index(formation)],
                           dtype=float)
 
-    def nominal(self, state: tuple[Cell, str]) -> np.ndarray:
+    def nominal(self, state: State) -> np.ndarray:
         """Robot positions (r, 2) of abstract state (cell, formation): centre plus offsets."""
         cell, formation = state
         return self.workspace.place(cell, self.offsets(formation))
 
-    def output(self, node: int) -> tuple[Cell, str]:
+    def output(self, node: int) -> State:
         c, r, f = self.outputs[node]
         return ((c, r), self.formation_names[f])
 
@@ -1306,21 +1340,13 @@ def _check_value(name: str, value: object, domain: tuple[object, ...]) -> object
     raise ValueError(f"input '{name}' must be one of {allowed}; got {value!r}")
 
 
-State = tuple[tuple[int, int], str]
-"""An abstract state (cell, formation name)."""
-
-QP_MODES = ("certified", "uncertified", "fallback", "stop")
-"""What one control step was: the QP under its fixed-time certificate, the QP without it, the
-safety fallback, or a stop (index = the mode's code in run records)."""
-
-
-def qp_mode(result: QpResult) -> int:
-    """The index into QP_MODES of one QP result."""
+def qp_mode(result: QpResult) -> QpMode:
+    """What the step of one QP result was."""
     if not result.ok:
-        return 3
+        return QpMode.STOP
     if result.fallback:
-        return 2
-    return 0 if result.certified else 1
+        return QpMode.FALLBACK
+    return QpMode.CERTIFIED if result.certified else QpMode.UNCERTIFIED
 
 
 def _point(p: np.ndarray) -> str:
@@ -1431,7 +1457,7 @@ class Refinement:
         self.offsets = np.zeros((params.robots, 2))
         self.assignment: tuple[int, ...] = tuple(range(params.robots))
         """Robot i -> the slot of the target formation it is steered to."""
-        self._boxes: dict[tuple[State, State], Box] = {}
+        self._boxes: dict[Edge, Box] = {}
 
     @property
     def qp(self) -> FormationQp:
@@ -1691,7 +1717,7 @@ class SwarmController:
         result = self.refinement.command(x)
         self.last_qp = result
         self.stats["qp_solves"] += 1
-        self.stats[("certified", "uncertified", "fallbacks", "qp_failures")[qp_mode(result)]] += 1
+        self.stats[qp_mode(result).counter] += 1
         return result.u
 
 
