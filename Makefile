@@ -15,11 +15,12 @@ UV_COMPILE = $(BIN)/uv pip compile --quiet --universal --generate-hashes --pytho
 
 venv: $(STAMP)
 
+# A new venv each time (--clear), so it holds the lock and nothing left from an older one.
 # The sdists (omega, TuLiP and its helpers) build with the locked setuptools already in
 # the venv (--no-build-isolation), so no build step fetches an unpinned tool either.
 $(STAMP): $(LOCK) $(BUILD_LOCK) pyproject.toml
 	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "error: $(PYTHON) not found; run 'make PYTHON=/path/to/python3.11'"; exit 2; }
-	$(PYTHON) -m venv $(VENV)
+	$(PYTHON) -m venv --clear $(VENV)
 	$(BIN)/python -m pip install --quiet --require-hashes --no-deps -r $(BUILD_LOCK)
 	$(BIN)/python -m pip install --quiet --require-hashes --no-build-isolation -r $(LOCK)
 	$(BIN)/python -m pip install --quiet --no-deps --no-build-isolation -e .
@@ -41,11 +42,15 @@ lint: venv
 	$(BIN)/lint-imports --no-cache
 	$(BIN)/mypy swarmspec tests
 
-# Refresh the lock on purpose: resolve pyproject.toml's ranges anew, print what changed,
-# then `make venv` installs it. Both files are replaced only once both resolved.
+# Refresh the lock on purpose, then `make venv` installs it; both files are replaced only
+# once both resolved, and what changed is printed. `make lock` keeps every pin that
+# pyproject.toml's ranges still allow (uv reads the old lock as its preferences) and adds
+# or drops what the ranges changed; `make lock UPGRADE=1` moves everything to the newest.
 lock: venv
-	$(UV_COMPILE) constraints.txt -o $(BUILD_LOCK).new
-	$(UV_COMPILE) pyproject.toml $(LOCK_EXTRAS) -c constraints.txt \
+	cp $(BUILD_LOCK) $(BUILD_LOCK).new
+	cp $(LOCK) $(LOCK).new
+	$(UV_COMPILE) $(if $(UPGRADE),--upgrade) constraints.txt -o $(BUILD_LOCK).new
+	$(UV_COMPILE) $(if $(UPGRADE),--upgrade) pyproject.toml $(LOCK_EXTRAS) -c constraints.txt \
 		--build-constraint constraints.txt -o $(LOCK).new
 	$(BIN)/python requirements/lockdiff.py $(BUILD_LOCK) $(BUILD_LOCK).new $(LOCK) $(LOCK).new
 	mv $(BUILD_LOCK).new $(BUILD_LOCK)

@@ -70,9 +70,11 @@ def row(spec: str, assignment: str) -> dict[str, object]:
     mission = replace(checked.mission, params=replace(checked.mission.params,
                                                       assignment=assignment))
     result = pipeline.synthesize(replace(checked, mission=mission))
+    moves = result.abstraction
+    assert moves is not None  # pipeline.synthesize writes it
     return {"spec": spec, "assignment": assignment, "realizable": result.realizable,
-            "dropped": result.details.get("pruned_moves", 0),
-            "recovered": result.details.get("recovered_switches", 0),
+            "dropped": moves.pruned_moves,
+            "recovered": moves.recovered_switches,
             "strategy_nodes": result.strategy_nodes, **switches(mission)}
 
 

@@ -133,14 +133,16 @@ def run_one(seed: int, duration: float, work: Path) -> dict[str, Any]:
     record["warnings"] = sorted({d.code for d in checked.diagnostics if not d.is_error})
     result = pipeline.synthesize(checked)
     record["check_s"] = round(time.perf_counter() - t0, 3)
-    record["pruned"] = result.details.get("pruned_moves", 0)
-    record["rounds"] = result.details.get("feasibility_rounds", 0)
-    record["reshuffled"] = result.details.get("reshuffled_switches")
-    record["recovered"] = result.details.get("recovered_switches")
+    moves = result.abstraction
+    assert moves is not None  # pipeline.synthesize writes it
+    record["pruned"] = moves.pruned_moves
+    record["rounds"] = moves.feasibility_rounds
+    record["reshuffled"] = moves.reshuffled_switches
+    record["recovered"] = moves.recovered_switches
     if not result.realizable or result.strategy is None:
         why = result.explanation
         record.update(verdict="unrealizable", explanation=why.kind if why else None,
-                      cause=result.details.get("pruning", {}).get("reason"))
+                      cause=moves.pruning.reason if moves.pruning else None)
         return record
     out = work / f"run_{seed}"
     t1 = time.perf_counter()

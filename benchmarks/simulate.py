@@ -37,7 +37,7 @@ from swarmspec.mission import Mission  # noqa: E402
 from swarmspec.simulation.simulate import (  # noqa: E402
     Environment,
     RandomEnvironment,
-    load_module,
+    import_file,
     load_scenario,
     simulate,
 )
@@ -104,7 +104,8 @@ def main() -> int:
     assert mission is not None, f"{spec} has errors"
     synthesis = synthesize(mission)
     assert synthesis.strategy is not None, f"{spec} is unrealizable"
-    module = load_module(compiler.cached_module(mission, synthesis.strategy, cache_dir()))
+    # the whole module: the baseline swaps its Controller and builds its QpResult
+    module = import_file(compiler.cached_module(mission, synthesis.strategy, cache_dir()))
     duration = 20.0 if args.quick else 60.0
     rows = [min((run_once(module, mission, spec, duration, args.dt, False)
                  for _ in range(args.repeat)), key=lambda r: r["wall_s"])]

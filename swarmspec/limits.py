@@ -116,3 +116,24 @@ end raises."""
 PLAY_LIMIT = 100_000
 """Steps after which the counter-play's `unroll` gives up (a lasso is always found well
 before on real maps)."""
+
+MAX_STORE_FINGERPRINTS = 256
+"""Fingerprints the feasibility store keeps; the least recently written go first."""
+MAX_STORE_BYTES = 256 * 2**20
+"""And at most this much on disk in all, for the store (a 16 x 16 map's answers take
+about 1 MB)."""
+MAX_STORE_ENTRIES = 200_000
+"""Answers kept per section of a fingerprint (about 20 MB); past that, new ones are not
+saved."""
+
+MAX_SEPARATION_STATES = 200_000
+"""The largest DFTS (states) the assumption checks (E610, W711) run on: 0.3 s on the
+256 x 256 benchmark map."""
+
+EXPLICIT_LIMIT = 2_000
+"""The bdd back end cross-checks against the explicit game when DFTS states x input
+valuations^2 (the explicit game's size) is at most this; above, the BDD path alone decides."""
+
+EXPLICIT_MAX = 20_000_000
+"""`--backend explicit` refuses games larger than this (states x valuations^2): it would need
+gigabytes (the explicit game stores several integers per triple)."""

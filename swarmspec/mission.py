@@ -12,8 +12,8 @@ from dataclasses import dataclass
 
 from swarmspec.controller.params import QpParams as QpParams
 from swarmspec.controller.params import mission_params
+from swarmspec.controller.program import OBSTACLE_REGION, Workspace
 from swarmspec.controller.program import Cell as Cell
-from swarmspec.controller.program import Workspace
 from swarmspec.diagnostics import Span
 from swarmspec.formula import Formula, Value
 
@@ -22,8 +22,9 @@ Point = tuple[float, float]
 Grid = Workspace
 """The mission's grid: the controller's `Workspace`, so the two can never disagree."""
 
-OBSTACLE = "obstacle"
-"""Name of the built-in region holding every `#` cell."""
+OBSTACLE = OBSTACLE_REGION
+"""Name of the built-in region holding every `#` cell (the generated controller reads the
+map's obstacles from it)."""
 
 
 @dataclass(frozen=True)

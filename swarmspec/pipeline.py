@@ -20,7 +20,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from swarmspec import frontend, locations
+from swarmspec import files, frontend, locations
 from swarmspec.abstraction import dfts as dfts_mod
 from swarmspec.abstraction import diagnostics as abstraction_lint
 from swarmspec.abstraction.dfts import Dfts
@@ -30,7 +30,7 @@ from swarmspec.source import SourceFile, read_source
 
 if TYPE_CHECKING:  # the later stages are imported where they run: `check` needs none of them
     from swarmspec.abstraction.feasibility import Abstraction
-    from swarmspec.abstraction.pruning import PrunedKind
+    from swarmspec.abstraction.pruning import Cause, PrunedKind
     from swarmspec.campaign.spec import Target
     from swarmspec.codegen import emit
     from swarmspec.monitor import MonitorReport
@@ -131,18 +131,12 @@ def synthesize_abstraction(checked: Checked, backend: str = "bdd", cross_check: 
     abstraction = replace(abstraction, timings={**checked.timings, **abstraction.timings})
     final, result = feasibility.refine(abstraction, lambda a: synthesis.synthesize(
         mission, backend, cross_check, a, progress))
-    details = {**result.details, "pruned_moves": len(final.pruned.edges),
-               "feasibility_simulations": final.pruned.simulations,
-               "feasibility_rounds": final.pruned.rounds,
-               "reshuffled_switches": final.pruned.reshuffled,
-               "recovered_switches": final.pruned.recovered}
+    cause = None
     if not result.realizable and final.pruned.edges and result.explanation is not None:
         cause = _pruning_cause(mission, final, result, lambda a: synthesis.synthesize(
             mission, backend, False, a).realizable)
-        if cause is not None:
-            details["pruning"] = cause
     return final, replace(result, timings={**final.timings, **result.timings},
-                          details=details)
+                          abstraction=synthesis.AbstractionStats.of(final.pruned, cause))
 
 
 @dataclass(frozen=True)
@@ -188,7 +182,7 @@ def diagnose(checked: Checked, final: Abstraction, result: SynthesisResult,
 
 
 def _pruning_cause(mission: Mission, final: Any, result: SynthesisResult,
-                   realizable: Callable[[Any], bool]) -> dict[str, object] | None:
+                   realizable: Callable[[Any], bool]) -> Cause | None:
     """When the mission is realizable on the geometric DFTS, why the dropped moves make it
     unrealizable (`abstraction.pruning`)."""
     from swarmspec import formula
@@ -200,7 +194,7 @@ def _pruning_cause(mission: Mission, final: Any, result: SynthesisResult,
     names = {r.name for r in mission.regions}
     regions = [a.name for clause in result.explanation.core
                for a in formula.atoms(clause.body) if a.name in names]
-    return pruning.explain(mission, final, regions).to_json()
+    return pruning.explain(mission, final, regions)
 
 
 def compile_controller(mission: Mission, strategy: Strategy, *, out: Path,
@@ -272,8 +266,8 @@ def simulate(mission: Mission, strategy: Strategy, environment: Environment, out
     report = monitor.check(mission, run)
     sim = Simulation(mission.name, duration, run, report, module_path, out,
                      {"compile": t1 - t0, "simulate": t2 - t1})
-    (out / "report.json").write_text(json.dumps(sim.summary(), indent=1, sort_keys=True) + "\n",
-                                     encoding="utf-8")
+    files.write_text(out / "report.json",
+                     json.dumps(sim.summary(), indent=1, sort_keys=True) + "\n")
     if not (plot or gif):
         return sim
     from swarmspec.viz.animation import animate

@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from swarmspec import files
 from swarmspec.controller.program import QP_MODES as QP_MODES
 from swarmspec.formula import Value
 from swarmspec.mission import Cell
@@ -112,15 +113,18 @@ class Run:
 
 
 def save(run: Run, directory: Path) -> None:
+    """Write the run's files into `directory` (created), each atomically (`swarmspec.files`):
+    a failed save leaves each file as it was, or new, never half written."""
     directory.mkdir(parents=True, exist_ok=True)
     arrays = {"times": run.times, "positions": run.positions, "velocities": run.velocities,
               "target_cells": run.target_cells, "target_formations": run.target_formations,
               "valuations": run.valuation_index}
     if run.qp_modes is not None:
         arrays["qp_modes"] = run.qp_modes
-    np.savez_compressed(directory / "trajectory.npz", allow_pickle=False, **arrays)
+    with files.replacing(directory / "trajectory.npz") as npz:
+        np.savez_compressed(npz, allow_pickle=False, **arrays)
     _write_csv(run, directory / "trajectory.csv")
-    with (directory / "word.jsonl").open("w", encoding="utf-8") as out:
+    with files.replacing_text(directory / "word.jsonl") as out:
         for letter in run.word:
             out.write(json.dumps(letter.to_json(), sort_keys=True) + "\n")
     meta = {
@@ -135,8 +139,7 @@ def save(run: Run, directory: Path) -> None:
         "assumption_violations": run.assumption_violations,
         "qp_modes": run.qp_mode_counts(),
     }
-    (directory / "run.json").write_text(json.dumps(meta, indent=1, sort_keys=True) + "\n",
-                                        encoding="utf-8")
+    files.write_text(directory / "run.json", json.dumps(meta, indent=1, sort_keys=True) + "\n")
 
 
 def _write_csv(run: Run, path: Path) -> None:
@@ -146,7 +149,7 @@ def _write_csv(run: Run, path: Path) -> None:
     header += ["target_column", "target_row", "target_formation", *run.input_names]
     if run.qp_modes is not None:
         header.append("qp_mode")
-    with path.open("w", newline="", encoding="utf-8") as out:
+    with files.replacing_text(path, newline="") as out:
         writer = csv.writer(out)
         writer.writerow(header)
         for k, t in enumerate(run.times):

@@ -197,3 +197,31 @@ def layout_free(value: object) -> object:
     if isinstance(value, dict):
         return {k: layout_free(v) for k, v in value.items()}
     return value
+
+
+GATE_MAP = """mission gate
+workspace 5 x 3 cell 1.0
+map
+  . . # . .
+  H . . . G
+  . . # . .
+end
+legend
+  H = home
+  G = goal
+end
+region gate = cells (2,1)
+swarm
+  robots 3
+  radius 0.05
+  separation 0.3
+  max_speed 5.0
+end
+formation column = (0, -0.35) (0, 0) (0, 0.35)
+formation line = (-0.35, 0) (0, 0) (0.35, 0)
+input open : bool
+input mode : {calm, busy, alarm}
+start home line
+"""
+"""A 5 x 3 map whose middle column is a gate, with a bool input `open` and an enum `mode`:
+the declarations of the gate missions of several tests, which add their own clauses."""

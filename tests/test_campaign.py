@@ -118,6 +118,7 @@ def _run(module: Any, target: Target, disturbance: Disturbance | None, seed: int
                     dt=0.01, disturbance=disturbance)
 
 
+@pytest.mark.slow  # campaign runs
 def test_the_zero_disturbance_is_the_nominal_loop(module: Any, target: Target) -> None:
     nominal = _run(module, target, None)
     zero = _run(module, target, Disturbance(seed=99))
@@ -161,6 +162,7 @@ def test_actuation_noise_moves_robots_off_the_command(module: Any, target: Targe
 
 # -- executing on Dask ----------------------------------------------------------------------
 
+@pytest.mark.slow  # starts Dask (a cluster or subprocesses)
 def test_a_local_cluster_gives_the_serial_results(target: Target,
                                                   serial_lines: list[dict[str, Any]]) -> None:
     specs = plan([target], POINTS, 3, 11, duration=DURATION, dt=0.01)
@@ -196,6 +198,7 @@ def _process(args: list[str], log: Path, **kwargs: Any) -> Iterator[subprocess.P
             proc.wait()
 
 
+@pytest.mark.slow  # starts Dask (a cluster or subprocesses)
 def test_a_scheduler_and_a_worker_without_swarmspec_give_the_serial_results(
         target: Target, serial_lines: list[dict[str, Any]], tmp_path: Path) -> None:
     """`dask scheduler` and `dask worker` as their own processes on 127.0.0.1; the worker's
@@ -219,6 +222,7 @@ def test_a_scheduler_and_a_worker_without_swarmspec_give_the_serial_results(
     assert all(".zip" in path for path in where.values())
 
 
+@pytest.mark.slow  # campaign runs
 def test_an_unreachable_scheduler_is_a_clear_error_and_writes_nothing(
         target: Target, tmp_path: Path) -> None:
     nowhere = OnDask(scheduler=f"tcp://127.0.0.1:{_free_port()}", connect_timeout=1)
@@ -233,6 +237,7 @@ def _campaign(target: Target, runs: int = 3) -> Campaign:
     return Campaign((target,), runs, 11, DURATION, 0.01, {"noise": (0.0, 0.01)})
 
 
+@pytest.mark.slow  # campaign runs
 def test_a_record_is_not_overwritten_nor_resumed_as_another_campaign(
         target: Target, tmp_path: Path) -> None:
     outcome = run(_campaign(target), tmp_path, Serial(), draw=False)
@@ -245,6 +250,7 @@ def test_a_record_is_not_overwritten_nor_resumed_as_another_campaign(
     assert again.ran == 0 and again.resumed == 6 and again.groups == outcome.groups
 
 
+@pytest.mark.slow  # campaign runs
 def test_resume_drops_a_line_cut_off_by_a_kill(target: Target, tmp_path: Path) -> None:
     run(_campaign(target), tmp_path, Serial(), draw=False)
     path = tmp_path / FILE
@@ -257,6 +263,7 @@ def test_resume_drops_a_line_cut_off_by_a_kill(target: Target, tmp_path: Path) -
         comparable([json.loads(x) for x in lines[1:]])
 
 
+@pytest.mark.slow  # starts Dask (a cluster or subprocesses)
 def test_killed_campaign_resumes_without_rerunning(tmp_path: Path) -> None:
     out = tmp_path / "c"
     command = [sys.executable, "-c", "import sys; from swarmspec.cli import main; "
@@ -287,6 +294,7 @@ def test_killed_campaign_resumes_without_rerunning(tmp_path: Path) -> None:
     assert sorted(runs) == list(range(40))
 
 
+@pytest.mark.slow  # campaign runs
 def test_summary_counts_failures_and_prints_commands_that_repeat_them(
         target: Target, serial_lines: list[dict[str, Any]], tmp_path: Path,
         capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch) -> None:
@@ -312,6 +320,7 @@ def test_summary_counts_failures_and_prints_commands_that_repeat_them(
     assert monitor.FAILURE in {f["severity"] for f in report["monitor"]["findings"]}
 
 
+@pytest.mark.slow  # starts Dask (a cluster or subprocesses)
 def test_campaign_command_end_to_end(tmp_path: Path, repo_root: Path,
                                      capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "c"
@@ -343,6 +352,7 @@ def test_campaign_command_refuses_bad_options(repo_root: Path,
     assert f"{PAPER} is given twice" in capsys.readouterr().err
 
 
+@pytest.mark.slow  # campaign runs
 @given(st.dictionaries(st.sampled_from(perturb.KEYS),
                        st.lists(st.floats(0.001, 100.0), min_size=1, max_size=4, unique=True),
                        max_size=3))

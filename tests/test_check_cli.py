@@ -34,6 +34,7 @@ def test_check_paper_case_realizable(capsys: pytest.CaptureFixture[str]) -> None
     assert "fixpoint" in out
 
 
+@pytest.mark.slow  # whole checks
 @pytest.mark.parametrize("name, line, text", [
     ("walled_goal", 32, "guarantee always eventually goal"),
     ("forbidden_formation", 34, "guarantee always eventually (goal & triangle)"),
@@ -60,6 +61,7 @@ def test_check_json(capsys: pytest.CaptureFixture[str]) -> None:
         "text": "always eventually goal"}]
 
 
+@pytest.mark.slow  # whole checks
 def test_check_tulip_backend(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["check", "--backend", "tulip", "specs/paper_case.swarm"]) == 0
     assert "realizable (tulip back end)" in capsys.readouterr().out
@@ -93,6 +95,7 @@ def test_graph_strategy_of_unrealizable(capsys: pytest.CaptureFixture[str]) -> N
     assert main(["graph", "specs/unrealizable/walled_goal.swarm", "--what", "strategy"]) == 1
 
 
+@pytest.mark.slow  # whole checks
 def test_check_says_when_dropped_moves_are_the_cause(capsys: pytest.CaptureFixture[str],
                                                      tmp_path: Path) -> None:
     """Issue 10: an unrealizable verdict caused by the feasibility stage names the goal the
@@ -125,6 +128,7 @@ def test_check_json_reports_stages_memory_and_the_cross_check(capsys: pytest.Cap
     assert report["cross_check"] == "agreed"
 
 
+@pytest.mark.slow  # whole checks
 def test_check_says_when_it_skipped_the_cross_check(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["check", "specs/paper_signals.swarm"]) == 0
     out = capsys.readouterr().out
@@ -155,6 +159,7 @@ def test_no_progress_off_a_terminal_or_on_short_runs() -> None:
         assert stream.getvalue() == ""
 
 
+@pytest.mark.slow  # whole checks
 def test_check_imports_only_what_it_needs() -> None:
     """No code generator, plotting, TuLiP, omega or networkx in `check` (start-up time).
     scipy it needs: the feasibility stage assigns robots to formation slots with scipy's
@@ -176,6 +181,7 @@ def test_explicit_back_end_refuses_a_game_it_would_have_to_list(capsys: pytest.C
             "46,137,344 states x valuations^2, more than 20,000,000") in err
 
 
+@pytest.mark.slow  # whole checks
 @pytest.mark.parametrize("name", ["slow_robots_need_963_s", "settle_time_beyond_its_range"])
 def test_fuzzed_missions_whose_fix_is_beyond_the_search(name: str,
                                                         capsys: pytest.CaptureFixture[str]

@@ -155,6 +155,7 @@ def test_fmt_outcomes(tmp_path: Path, capsys: pytest.CaptureFixture[str],
 
 # --- the other commands -----------------------------------------------------------------
 
+@pytest.mark.slow  # several whole commands
 def test_compile_graph_monitor_simulate(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     target = tmp_path / "ctl.json"
     code, doc = document(capsys, "compile", "--format", "json", PAPER, "-o", str(target))
@@ -205,6 +206,7 @@ def test_the_documented_example_follows_the_schema() -> None:
     jsonschema.validate(json.loads(example), SCHEMA)
 
 
+@pytest.mark.slow  # several whole commands
 def test_pre_commit_hooks_run_lint_and_fmt_check_on_the_specs(
         capsys: pytest.CaptureFixture[str]) -> None:
     """Each hook of .pre-commit-hooks.yaml, as pre-commit runs it: its entry with the staged

@@ -152,6 +152,7 @@ guarantee always (import == exec -> def)
 """
 
 
+@pytest.mark.slow  # compiles whole missions
 def test_hostile_names_stay_inert_strings(tmp_path: Path) -> None:
     result = load_text(HOSTILE, "hostile.swarm")
     assert result.mission is not None, result.diagnostics

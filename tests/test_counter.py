@@ -43,6 +43,7 @@ def test_every_reason_class_has_a_mission() -> None:
     assert len(SPECS) >= 11
 
 
+@pytest.mark.slow  # counter-strategies of every unrealizable spec
 @pytest.mark.parametrize("path", SPECS, ids=[p.stem for p in SPECS])
 def test_reason_class_and_core(path: Path, update_goldens: bool) -> None:
     explained = _explained(path)

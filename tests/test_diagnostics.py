@@ -158,6 +158,7 @@ def rendered(name: str) -> str:
     return render_all(result.diagnostics, result.source) + "\n"
 
 
+@pytest.mark.slow  # every golden diagnostic, with the games
 @pytest.mark.parametrize("name", GOLDEN_FILES)
 def test_golden(name: str, repo_root: Path, update_goldens: bool) -> None:
     actual = rendered(name)
@@ -206,6 +207,7 @@ def generated_docs() -> str:
     return "\n".join(parts)
 
 
+@pytest.mark.slow  # every golden diagnostic, with the games
 def test_docs_examples_are_the_real_output(repo_root: Path, update_goldens: bool) -> None:
     text = DOCS.read_text("utf-8")
     assert BEGIN in text and END in text

@@ -21,6 +21,8 @@ from missions import relayout
 from swarmspec.frontend.tokens import KEYWORD_TEXT, MAP_BLOCK, NEWLINE, lex
 from swarmspec.lsp.analysis import analyse
 
+pytestmark = pytest.mark.slow  # npm: installs and runs the VS Code grammar's test
+
 ROOT = Path(__file__).resolve().parent.parent
 VSCODE = ROOT / "editors" / "vscode"
 GRAMMAR = VSCODE / "syntaxes" / "swarm.tmLanguage.json"

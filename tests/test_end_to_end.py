@@ -15,7 +15,7 @@ from test_codegen import run_isolated
 from swarmspec import monitor
 from swarmspec.cli import main
 from swarmspec.frontend import load
-from swarmspec.simulation.simulate import RandomEnvironment, load_module, simulate
+from swarmspec.simulation.simulate import RandomEnvironment, import_file, load_module, simulate
 
 ROOT = Path(__file__).resolve().parent.parent
 PAPER = ROOT / "specs" / "paper_case.swarm"
@@ -33,6 +33,7 @@ def test_readme_shows_the_paper_case_as_written() -> None:
     assert f"```\n{body}```\n" in (ROOT / "README.md").read_text("utf-8")
 
 
+@pytest.mark.slow  # closed-loop runs of every spec
 @pytest.mark.parametrize("spec", [*SPECS, CONTRACT_EXAMPLE], ids=lambda p: p.name)
 def test_spec_compiles_runs_isolated_and_passes_the_monitor(spec: Path, tmp_path: Path,
                                                            capsys: pytest.CaptureFixture[str]
@@ -42,7 +43,7 @@ def test_spec_compiles_runs_isolated_and_passes_the_monitor(spec: Path, tmp_path
     out = tmp_path / f"{mission.name}.py"
     assert main(["compile", str(spec), "-o", str(out)]) == 0
     assert "wrote" in capsys.readouterr().out
-    module = load_module(out)
+    module = import_file(out)  # MISSION too, which the simulator does not read
     first = {name: values[0] for name, values in module.MISSION["inputs"].items()}
     admissible = [dict(zip(module.PROGRAM.input_names, module.PROGRAM.valuations[v],
                            strict=True)) for *_, v, _ in module.PROGRAM.initial]
@@ -67,6 +68,7 @@ def test_compile_twice_is_byte_identical(tmp_path: Path) -> None:
     assert main(["compile", str(spec), "-o", str(tmp_path / "m.json"), "--format", "json"]) == 0
 
 
+@pytest.mark.slow  # compiles and runs whole missions
 def test_unrealizable_mission_writes_nothing(tmp_path: Path,
                                              capsys: pytest.CaptureFixture[str]) -> None:
     for spec in sorted((ROOT / "specs" / "unrealizable").glob("*.swarm")):
@@ -83,6 +85,7 @@ def test_bad_module_name_is_refused(tmp_path: Path, capsys: pytest.CaptureFixtur
     assert "keyword" in capsys.readouterr().err
 
 
+@pytest.mark.slow  # compiles and runs whole missions
 def test_simulate_command_writes_the_run(tmp_path: Path,
                                          capsys: pytest.CaptureFixture[str]) -> None:
     spec = ROOT / "specs" / "paper_case.swarm"
@@ -113,7 +116,7 @@ def test_contradictory_initial_assumptions_are_flagged(tmp_path: Path,
     out = tmp_path / "vacuous.py"  # compile runs no game-level lint: it still warns
     assert main(["compile", str(spec), "-o", str(out)]) == 0
     assert "holds only vacuously" in capsys.readouterr().err
-    module = load_module(out)
+    module = import_file(out)  # AssumptionViolation too, which the simulator does not read
     ctl = module.Controller()
     with pytest.raises(module.AssumptionViolation):
         ctl.reset(ctl.start_positions(), {"battery": True})
@@ -136,6 +139,7 @@ def follow_hint(output: str, cwd: Path) -> str:
     return proc.stdout.strip()
 
 
+@pytest.mark.slow  # compiles and runs whole missions
 @pytest.mark.parametrize("name, module", [("numpy", "numpy_mission"), ("casadi", "casadi_mission"),
                                           ("os", "os_mission"), ("__init__", "init_mission")])
 def test_a_mission_named_like_a_module_compiles_to_an_importable_one(
@@ -184,6 +188,7 @@ def test_compiles_to_two_folders_are_byte_identical(tmp_path: Path) -> None:
     assert a.read_bytes() == b.read_bytes()
 
 
+@pytest.mark.slow  # closed-loop runs of every spec
 def test_the_warehouse_of_issue_10_runs_clean_for_300_s(tmp_path: Path) -> None:
     """2 m cells at 2 m/s with settle_time 4: the paper's QP rows stopped the swarm for good
     at its second move; now every move is carried out, mostly under the certificate."""
@@ -202,6 +207,7 @@ def test_the_warehouse_of_issue_10_runs_clean_for_300_s(tmp_path: Path) -> None:
     assert len(run.word) > 100
 
 
+@pytest.mark.slow  # compiles and runs whole missions
 def test_the_shaft_goal_of_issue_11_runs_clean_with_re_shuffled_robots(tmp_path: Path) -> None:
     """The goal admits only the triangle and the column and is reached through a column-only
     shaft; with the paper's rows and robot i in slot i it was unrealizable. Now it is

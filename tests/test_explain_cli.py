@@ -55,6 +55,7 @@ def test_explain_json(capsys: pytest.CaptureFixture[str]) -> None:
     assert play["loop"] is not None and play["denied"]["text"] == "always eventually goal"
 
 
+@pytest.mark.slow  # whole explain runs
 def test_explain_pruned_moves_by_kind(capsys: pytest.CaptureFixture[str]) -> None:
     code, doc = document(capsys, "explain", "--format", "json",
                          f"{UNREAL}/pruned_switch.swarm")
@@ -77,6 +78,7 @@ def test_explain_plot(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> Non
     assert f"counter-play drawn: {out}" in capsys.readouterr().out
 
 
+@pytest.mark.slow  # whole explain runs
 @pytest.mark.parametrize("spec, flag, query, status, words", [
     ("specs/contract_example.swarm", "--state", "(0,0) vertical", "present", "is in"),
     (f"{UNREAL}/wide_goal.swarm", "--state", "(3,2) wide", "geometry",
@@ -153,6 +155,7 @@ def test_play_with_the_strategy(monkeypatch: pytest.MonkeyPatch,
     assert "step 2: the swarm goes to" in out and out.rstrip().endswith("stopped")
 
 
+@pytest.mark.slow  # whole explain runs
 def test_graph_dfts_pruned_marks_dropped_moves(capsys: pytest.CaptureFixture[str]) -> None:
     code, doc = document(capsys, "graph", f"{UNREAL}/slow_robots.swarm", "--what", "dfts",
                          "--pruned", "--format", "json")

@@ -99,6 +99,7 @@ def test_a_move_is_judged_from_the_farthest_arrival() -> None:
     assert all(f.reason == "slow" and "behind" in f.start for f in failures.values())
 
 
+@pytest.mark.slow  # the QP feasibility stage on many missions
 def test_the_box_shortcut_is_the_boxed_simulation() -> None:
     """Where a box's rows never bind, the free-space trajectory is the boxed one; where they
     do, the shortcut declines and the box is simulated."""
@@ -162,6 +163,7 @@ def test_random_arrivals_do_no_worse_than_the_worst_starts() -> None:
             assert run.arrived is not None and run.arrived <= worst + 0.1, (a, b, run)
 
 
+@pytest.mark.slow  # the QP feasibility stage on many missions
 def test_the_loop_drops_a_move_that_fails_under_the_previous_box(tmp_path: Path) -> None:
     """`prune` keeps (3,3) -> (3,4) in the ring (every start inside that move's own box
     arrives); the strategy uses it after arriving from the east, and from a start outside
@@ -175,7 +177,7 @@ def test_the_loop_drops_a_move_that_fails_under_the_previous_box(tmp_path: Path)
     assert edge not in before.pruned.edges
     result = pipeline.synthesize(checked)
     assert result.realizable and result.strategy is not None
-    assert result.details["feasibility_rounds"] >= 1
+    assert result.abstraction is not None and result.abstraction.feasibility_rounds >= 1
     strategy = result.strategy
     assert not any(strategy.outputs[n] == edge[1] and strategy.outputs[m] == edge[0]
                    for m in range(strategy.size) for n in strategy.successors(m))
@@ -204,6 +206,7 @@ def test_arrival_boxes_follow_the_strategy() -> None:
     assert boxes[3] == {box(s1, s2)}
 
 
+@pytest.mark.slow  # the QP feasibility stage on many missions
 @pytest.mark.parametrize("spec", ["paper_case", "warehouse", "search_rescue"])
 def test_no_move_of_the_shipped_specs_fails(spec: str) -> None:
     mission = load(ROOT / "specs" / f"{spec}.swarm").mission
@@ -212,6 +215,7 @@ def test_no_move_of_the_shipped_specs_fails(spec: str) -> None:
     assert pruned.edges == ()
 
 
+@pytest.mark.slow  # closed-loop runs of random missions
 def test_random_missions_run_clean_in_closed_loop(tmp_path: Path) -> None:
     """Synthesized controllers of random missions pass the monitor with no QP stop."""
     realizable = 0
@@ -289,6 +293,7 @@ guarantee always eventually (b & far)
 GOLDEN = ROOT / "tests" / "golden" / "feasibility"
 
 
+@pytest.mark.slow  # the QP feasibility stage on many missions
 @pytest.mark.parametrize("name,text", feasibility_record.missions(),
                          ids=[name for name, _ in feasibility_record.missions()])
 def test_the_stage_decides_as_before_it_was_made_faster(name: str, text: str,
@@ -300,6 +305,7 @@ def test_the_stage_decides_as_before_it_was_made_faster(name: str, text: str,
     assert_golden(path, got, update_goldens, f"{name}: the feasibility stage's decisions")
 
 
+@pytest.mark.slow  # the QP feasibility stage on many missions
 def test_the_stage_uses_scipys_assignment_without_importing_scipy_optimize() -> None:
     """The benchmark's switches need linear_sum_assignment (symmetric formations tie at the
     nearest slots); the stage loads it alone, and it is scipy.optimize's very function."""

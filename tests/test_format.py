@@ -53,6 +53,7 @@ def test_every_spec_is_formatted(path: Path) -> None:
     assert formatted(text) == text, f"run `swarmspec fmt {path.relative_to(ROOT)}`"
 
 
+@pytest.mark.slow  # formats every spec and golden
 @pytest.mark.parametrize("path", SPECS + GOLDENS, ids=lambda p: p.name)
 def test_idempotent_and_meaning_preserving(path: Path) -> None:
     text = path.read_text(encoding="utf-8")
@@ -176,6 +177,7 @@ def test_syntax_errors_are_refused_with_the_parsers_diagnostics() -> None:
 
 # --- generated missions -------------------------------------------------------------------
 
+@pytest.mark.slow  # formats every spec and golden
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(seed=st.integers(0, 5000), noise=st.randoms(use_true_random=False))
 def test_layout_noise_formats_back_to_the_canonical_text(seed: int, noise: random.Random) -> None:
@@ -186,6 +188,7 @@ def test_layout_noise_formats_back_to_the_canonical_text(seed: int, noise: rando
     assert formatted(messy) == formatted(clean)
 
 
+@pytest.mark.slow  # formats every spec and golden
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(seed=st.integers(0, 5000), noise=st.randoms(use_true_random=False))
 def test_generated_missions_keep_meaning_and_comments(seed: int, noise: random.Random) -> None:

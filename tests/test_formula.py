@@ -6,6 +6,7 @@ import functools
 from collections.abc import Callable
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from missions import layout_free
@@ -185,6 +186,7 @@ def letters() -> st.SearchStrategy[Letter]:
         st.booleans(), st.sampled_from(("idle", "search", "rescue")))
 
 
+@pytest.mark.slow  # hypothesis: hundreds of random formulas
 @settings(max_examples=300, deadline=None)
 @given(BODY, letters(), letters())
 def test_the_monitors_semantics_agrees_with_fold(f: fm.Formula, now: Letter,

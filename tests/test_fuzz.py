@@ -16,6 +16,7 @@ import tempfile
 from pathlib import Path
 
 import fuzz_inputs
+import pytest
 from fuzz_inputs import SPEC_TEXTS, SPECS, TOKENS
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -26,6 +27,8 @@ from swarmspec.diagnostics import Diagnostic, Span, render_all, render_json
 from swarmspec.frontend import FrontEndResult, SourceError, load, load_text
 from swarmspec.mission import Mission
 from swarmspec.source import SourceFile
+
+pytestmark = pytest.mark.slow  # fuzzing: thousands of generated missions
 
 FUZZ = settings(max_examples=600, deadline=None, database=None,
                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])

@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from missions import random_missions
+from missions import GATE_MAP, random_missions
 
 from swarmspec.abstraction import dfts
 from swarmspec.frontend import load, load_text
@@ -119,30 +119,7 @@ def test_paper_case_start_is_winning_and_omega_agrees() -> None:
     assert solution.z & g.valid == omega_winning(g) & g.valid
 
 
-GATE = """mission gate
-workspace 5 x 3 cell 1.0
-map
-  . . # . .
-  H . . . G
-  . . # . .
-end
-legend
-  H = home
-  G = goal
-end
-region gate = cells (2,1)
-swarm
-  robots 3
-  radius 0.05
-  separation 0.3
-  max_speed 5.0
-end
-formation column = (0, -0.35) (0, 0) (0, 0.35)
-formation line = (-0.35, 0) (0, 0) (0.35, 0)
-input open : bool
-input mode : {calm, busy, alarm}
-start home line
-assume always eventually open
+GATE = GATE_MAP + """assume always eventually open
 assume always (mode == alarm -> next mode != calm)
 guarantee always (next gate -> next open)
 guarantee always (mode == alarm -> !goal)

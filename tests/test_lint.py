@@ -141,6 +141,7 @@ def test_assumption_about_the_swarm_warns() -> None:
     assert lint_codes(BASE + "assume always eventually (goal -> battery)\n") == []
 
 
+@pytest.mark.slow  # games on random missions
 def test_warnings_keep_their_promises_on_random_missions() -> None:
     """What the messages claim, measured on random missions: W710 (a liveness guarantee
     unreachable from the start) means unrealizable; E610 (assumptions no run keeps) means

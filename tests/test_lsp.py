@@ -126,6 +126,7 @@ BROKEN = PAPER.replace("start home vertical", "start hme vertical").replace(
     "  mu 1.5", "  mu 1.5\n  mu 2")
 
 
+@pytest.mark.slow  # a language server process
 @pytest.mark.asyncio
 async def test_diagnostics_on_open_are_those_of_lint(client: LanguageClient,
                                                      tmp_path: Path) -> None:
@@ -138,6 +139,7 @@ async def test_diagnostics_on_open_are_those_of_lint(client: LanguageClient,
     assert all(d.source == "swarmspec" for d in published)
 
 
+@pytest.mark.slow  # a language server process
 @pytest.mark.asyncio
 async def test_diagnostics_follow_changes(client: LanguageClient, tmp_path: Path) -> None:
     _, uri = write(tmp_path, SHAFT)
@@ -158,6 +160,7 @@ async def test_diagnostics_follow_changes(client: LanguageClient, tmp_path: Path
     await diagnostics(client, uri, lambda ds: [d.code for d in ds] == ["I701"])
 
 
+@pytest.mark.slow  # a language server process
 @pytest.mark.asyncio
 async def test_save_runs_the_abstraction_and_synthesis(client: LanguageClient,
                                                        tmp_path: Path) -> None:
@@ -181,6 +184,7 @@ async def test_save_runs_the_abstraction_and_synthesis(client: LanguageClient,
 
 # --- hover ------------------------------------------------------------------------------
 
+@pytest.mark.slow  # a language server process
 @pytest.mark.asyncio
 async def test_hover(client: LanguageClient, tmp_path: Path) -> None:
     _, uri = write(tmp_path, WAREHOUSE)
@@ -216,6 +220,7 @@ async def test_hover(client: LanguageClient, tmp_path: Path) -> None:
 
 # --- navigation -------------------------------------------------------------------------
 
+@pytest.mark.slow  # a language server process
 @pytest.mark.asyncio
 async def test_definition_references_rename(client: LanguageClient, tmp_path: Path) -> None:
     path, uri = write(tmp_path, PAPER)
@@ -259,6 +264,7 @@ async def test_definition_references_rename(client: LanguageClient, tmp_path: Pa
 
 # --- completion -------------------------------------------------------------------------
 
+@pytest.mark.slow  # a language server process
 @pytest.mark.asyncio
 async def test_completion_in_context(client: LanguageClient, tmp_path: Path) -> None:
     text = SHAFT + "start \nguarantee always eventually (goal & \nguarantee always tr\n"
@@ -293,6 +299,7 @@ async def test_completion_in_context(client: LanguageClient, tmp_path: Path) -> 
 
 # --- edits ------------------------------------------------------------------------------
 
+@pytest.mark.slow  # a language server process
 @pytest.mark.asyncio
 async def test_formatting_and_quick_fixes(client: LanguageClient, tmp_path: Path) -> None:
     messy = PAPER.replace("formation horizon  =", "formation   horizon=").replace(
@@ -322,6 +329,7 @@ async def test_formatting_and_quick_fixes(client: LanguageClient, tmp_path: Path
     assert load_text(fixed).ok
 
 
+@pytest.mark.slow  # a language server process
 @pytest.mark.asyncio
 async def test_document_symbols(client: LanguageClient, tmp_path: Path) -> None:
     _, uri = write(tmp_path, SHAFT)

@@ -59,6 +59,7 @@ def test_formatting_a_formatted_file_changes_nothing(path: Path) -> None:
     assert actions.formatting(a, positions(a)) == []
 
 
+@pytest.mark.slow  # the language server's features on every spec
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(seed=st.integers(0, 5000), noise=st.randoms(use_true_random=False),
        final_newline=st.booleans())
@@ -78,6 +79,7 @@ def test_formatting_refuses_a_text_that_does_not_parse() -> None:
     assert actions.formatting(a, positions(a)) is None
 
 
+@pytest.mark.slow  # the language server's features on every spec
 @pytest.mark.parametrize("path", GOLDENS, ids=lambda p: p.name)
 def test_every_suggested_name_is_a_quick_fix_that_removes_its_diagnostic(path: Path) -> None:
     text = path.read_text("utf-8")
@@ -106,6 +108,7 @@ def test_quick_fixes_exist_for_the_usual_typos() -> None:
 
 # --- names ------------------------------------------------------------------------------
 
+@pytest.mark.slow  # the language server's features on every spec
 @pytest.mark.parametrize("path", SPECS + GOLDENS, ids=lambda p: p.name)
 def test_every_name_has_its_declaration_and_references(path: Path) -> None:
     """Wherever a declared name is written, its definition and references come back, and
@@ -187,6 +190,7 @@ def big_mission(n: int) -> str:
                       "guarantee always eventually home", ""])
 
 
+@pytest.mark.slow  # the language server's features on every spec
 def test_save_checks_find_what_check_finds_and_can_be_cancelled() -> None:
     async def scenario() -> None:
         checks = SaveChecks()

@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from missions import random_missions
+from missions import GATE_MAP, random_missions
 
 from swarmspec import synthesis as synth
 from swarmspec.abstraction import dfts as dfts_mod
@@ -81,7 +81,8 @@ def agree(m: Mission, label: str, a: Abstraction | None = None) -> tuple[bool, o
     assert res.realizable == ours.realizable, (
         f"{label}: default {ours.realizable}, omega {res.realizable} ({res.reason})")
     out = res.as_result()
-    assert out.backend == "omega" and "omega_transducer_nodes" in out.details
+    assert out.backend == "omega" and isinstance(out.stats, synth.OmegaStats)
+    assert out.stats.transducer_nodes == res.transducer_nodes
     assert out.states == ours.states and out.edges == ours.edges
     if res.realizable:
         assert out.explanation is None
@@ -102,6 +103,7 @@ def both(m: Mission) -> tuple[ob.OmegaResult, synth.SynthesisResult]:
     return ob.synthesize(m, a.dfts), synth.synthesize(m, abstraction=a)
 
 
+@pytest.mark.slow  # omega on every spec
 @pytest.mark.parametrize("path", SPECS, ids=[str(p.relative_to(ROOT)) for p in SPECS])
 def test_specs_agree(path: Path) -> None:
     realizable, res = agree(_mission(path), path.name)
@@ -110,6 +112,7 @@ def test_specs_agree(path: Path) -> None:
         assert {"omega model", "omega solve", "omega transducer"} <= set(res.timings)
 
 
+@pytest.mark.slow  # omega against bdd on random missions
 def test_random_missions_agree() -> None:
     verdicts = []
     for seed, m in random_missions(20, first_seed=3000):
@@ -123,6 +126,7 @@ def _valuations(m: Mission) -> list[tuple[Any, ...]]:
                                     for i in m.inputs)))
 
 
+@pytest.mark.slow  # omega against bdd on random missions
 def test_winning_sets_agree_on_random_missions() -> None:
     """Not only the verdict: at every DFTS state and input valuation, omega's winning set and
     swarmspec's fixpoint say the same (on the geometric DFTS, to keep it quick)."""
@@ -151,30 +155,7 @@ def test_winning_sets_agree_on_random_missions() -> None:
     assert compared > 1000 and 0 < won < compared
 
 
-GATE = """mission gate
-workspace 5 x 3 cell 1.0
-map
-  . . # . .
-  H . . . G
-  . . # . .
-end
-legend
-  H = home
-  G = goal
-end
-region gate = cells (2,1)
-swarm
-  robots 3
-  radius 0.05
-  separation 0.3
-  max_speed 5.0
-end
-formation column = (0, -0.35) (0, 0) (0, 0.35)
-formation line = (-0.35, 0) (0, 0) (0.35, 0)
-input open : bool
-input mode : {calm, busy, alarm}
-start home line
-assume always eventually open
+GATE = GATE_MAP + """assume always eventually open
 assume always eventually mode != alarm
 assume always (mode == alarm -> next mode != calm)
 guarantee always (next gate -> next open)

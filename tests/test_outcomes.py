@@ -14,6 +14,7 @@ import pytest
 
 from swarmspec import pipeline
 from swarmspec.abstraction import feasibility, outcomes
+from swarmspec.mission import Mission
 from swarmspec.source import SourceFile
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -41,12 +42,13 @@ def _stored(home: Path) -> list[Path]:
     return paths
 
 
-def _mission(text: str, name: str = "m.swarm") -> object:
+def _mission(text: str, name: str = "m.swarm") -> Mission:
     mission = pipeline.lint_source(SourceFile(name, text)).mission
     assert mission is not None
     return mission
 
 
+@pytest.mark.slow  # cold checks of whole missions
 @pytest.mark.parametrize("text", [PAPER, HURRIED], ids=["paper_case", "campaign_50_hurried"])
 def test_a_warm_store_decides_as_no_store_and_simulates_nothing(
         text: str, home: Path, monkeypatch: pytest.MonkeyPatch) -> None:
@@ -58,11 +60,12 @@ def test_a_warm_store_decides_as_no_store_and_simulates_nothing(
     assert list((home / "cache" / "feasibility").iterdir())
     warm = _record(text)
     assert cold == without and warm == without
-    again = feasibility.abstract(_mission(text))  # type: ignore[arg-type]
+    again = feasibility.abstract(_mission(text))
     assert again.pruned.simulations == 0 and again.feasibility is not None
     assert again.feasibility.checker.store.hits > 0
 
 
+@pytest.mark.slow  # several concurrent or repeated checks
 def test_answers_are_shared_between_maps_and_stay_exact(home: Path,
                                                         monkeypatch: pytest.MonkeyPatch) -> None:
     """An answer is a function of its key: a mission decides the same whether the store holds
@@ -78,13 +81,14 @@ def test_answers_are_shared_between_maps_and_stay_exact(home: Path,
 def test_the_fingerprint_is_what_every_answer_shares() -> None:
     base = _mission(PAPER)
     moved = _mission(PAPER.replace("settle_time 4.0", "settle_time 5.0"))
-    assert outcomes.fingerprint(base) != outcomes.fingerprint(moved)  # type: ignore[arg-type]
+    assert outcomes.fingerprint(base) != outcomes.fingerprint(moved)
     wider = _mission(PAPER.replace("(-0.35, 0)", "(-0.34, 0)", 1))
-    assert outcomes.fingerprint(base) != outcomes.fingerprint(wider)  # type: ignore[arg-type]
+    assert outcomes.fingerprint(base) != outcomes.fingerprint(wider)
     renamed = _mission(PAPER.replace("mission paper_case", "mission other"))
-    assert outcomes.fingerprint(base) == outcomes.fingerprint(renamed)  # type: ignore[arg-type]
+    assert outcomes.fingerprint(base) == outcomes.fingerprint(renamed)
 
 
+@pytest.mark.slow  # cold checks of whole missions
 @pytest.mark.parametrize("damage", ["not json", '{"format": 1, "answers": [1, 2]}',
                                     '{"format": 99, "answers": {}}', "garbage values"])
 def test_a_damaged_store_is_ignored(damage: str, home: Path) -> None:
@@ -114,20 +118,22 @@ def test_a_read_only_store_costs_time_not_correctness(home: Path) -> None:
             folder.chmod(0o700)
 
 
+@pytest.mark.slow  # several concurrent or repeated checks
 def test_the_store_keeps_the_newest_fingerprints(home: Path,
                                                  monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(outcomes, "MAX_FILES", 2)
+    monkeypatch.setattr(outcomes, "MAX_STORE_FINGERPRINTS", 2)
     for settle in (4, 5, 6):
         _record(PAPER.replace("settle_time 4.0", f"settle_time {settle}.0"))
     kept = sorted(p.name for p in (home / "cache" / "feasibility").iterdir())
     assert len(kept) == 2
     newest = _mission(PAPER.replace("settle_time 4.0", "settle_time 6.0"))
-    assert outcomes.fingerprint(newest)[:40] in kept  # type: ignore[arg-type]
-    monkeypatch.setattr(outcomes, "MAX_BYTES", 1)  # the newest is kept, whatever its size
+    assert outcomes.fingerprint(newest)[:40] in kept
+    monkeypatch.setattr(outcomes, "MAX_STORE_BYTES", 1)  # the newest is kept, whatever its size
     _record(PAPER.replace("settle_time 4.0", "settle_time 7.0"))
     assert len(list((home / "cache" / "feasibility").iterdir())) == 1
 
 
+@pytest.mark.slow  # several concurrent or repeated checks
 def test_checks_writing_the_store_at_once_leave_it_sound(
         home: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """Campaign workers and editors check in parallel: each write replaces the file whole
@@ -153,6 +159,7 @@ def test_checks_writing_the_store_at_once_leave_it_sound(
     assert [_record(t) for t in texts] == warm
 
 
+@pytest.mark.slow  # cold checks of whole missions
 def test_check_answers_the_same_from_the_store(home: Path,
                                                capsys: pytest.CaptureFixture[str]) -> None:
     """`check --format json` prints the same (but for the times) cold and warm."""
@@ -163,11 +170,13 @@ def test_check_answers_the_same_from_the_store(home: Path,
         data = json.loads(capsys.readouterr().out)
         for key in ("timings", "total_seconds", "peak_memory_mb"):
             data["result"].pop(key)
-        return data  # type: ignore[no-any-return]
+        assert isinstance(data, dict)
+        return data
 
     assert checked() == checked()
 
 
+@pytest.mark.slow  # cold checks of whole missions
 def test_answers_do_not_depend_on_the_order_formations_are_declared(
         home: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """The fingerprint sorts the formations, so the keys name them (never their index)."""
@@ -176,7 +185,7 @@ def test_answers_do_not_depend_on_the_order_formations_are_declared(
     swapped = list(lines)
     swapped[declared[0]], swapped[declared[-1]] = lines[declared[-1]], lines[declared[0]]
     other = "".join(swapped)
-    assert outcomes.fingerprint(_mission(other)) == outcomes.fingerprint(_mission(PAPER))  # type: ignore[arg-type]
+    assert outcomes.fingerprint(_mission(other)) == outcomes.fingerprint(_mission(PAPER))
     monkeypatch.setenv(outcomes.SWITCH, "off")
     alone = _record(other)
     monkeypatch.delenv(outcomes.SWITCH)
@@ -184,6 +193,7 @@ def test_answers_do_not_depend_on_the_order_formations_are_declared(
     assert _record(other) == alone
 
 
+@pytest.mark.slow  # cold checks of whole missions
 def test_every_key_names_its_formations(home: Path) -> None:
     """Keys hold formation names, never indices (which change with the declaration order
     while the fingerprint, sorting the formations, does not)."""
@@ -213,6 +223,7 @@ def _source(name: str) -> Path:
     return Path(spec.origin).resolve()
 
 
+@pytest.mark.slow  # cold checks of whole missions
 def test_a_change_to_the_deciding_code_is_a_new_fingerprint(
         monkeypatch: pytest.MonkeyPatch) -> None:
     """Answers are stale once the code that decides them changes: every module that the
@@ -223,7 +234,7 @@ def test_a_change_to_the_deciding_code_is_a_new_fingerprint(
             "swarmspec.abstraction.feasibility"} <= upstream
     mission = _mission(PAPER)
     outcomes.code_digest.cache_clear()
-    before = outcomes.fingerprint(mission)  # type: ignore[arg-type]
+    before = outcomes.fingerprint(mission)
     real = Path.read_bytes
     unchanged = []
     for name in sorted(upstream):
@@ -236,13 +247,13 @@ def test_a_change_to_the_deciding_code_is_a_new_fingerprint(
         monkeypatch.setattr(Path, "read_bytes", edited)
         outcomes.code_digest.cache_clear()
         try:
-            if outcomes.fingerprint(mission) == before:  # type: ignore[arg-type]
+            if outcomes.fingerprint(mission) == before:
                 unchanged.append(name)
         finally:
             monkeypatch.undo()
             outcomes.code_digest.cache_clear()
     assert not unchanged, f"editing these does not change the fingerprint: {unchanged}"
-    assert outcomes.fingerprint(mission) == before  # type: ignore[arg-type]
+    assert outcomes.fingerprint(mission) == before
 
 
 def test_the_deciding_modules_are_grimps_import_graph() -> None:
@@ -259,6 +270,7 @@ def test_the_deciding_modules_are_grimps_import_graph() -> None:
     assert covered == upstream | packages
 
 
+@pytest.mark.slow  # cold checks of whole missions
 def test_the_module_list_is_the_same_from_any_folder(tmp_path: Path) -> None:
     """The fingerprint names modules, never paths: another process in another working
     directory computes the same one."""
@@ -275,6 +287,7 @@ def test_the_module_list_is_the_same_from_any_folder(tmp_path: Path) -> None:
     assert len(outcomes.code_digest()) == 64
 
 
+@pytest.mark.slow  # cold checks of whole missions
 def test_the_scanned_imports_are_kept_and_checked_before_use(
         home: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """Parsing the deciding modules costs more than the rest of a warm check: their imports
@@ -311,6 +324,7 @@ def test_the_scanned_imports_are_kept_and_checked_before_use(
     outcomes.code_digest.cache_clear()
 
 
+@pytest.mark.slow  # cold checks of whole missions
 def test_a_mission_compiles_to_the_same_bytes_with_or_without_the_store(
         home: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
         ) -> None:

@@ -450,6 +450,7 @@ def test_too_many_tokens_is_one_error_before_parsing() -> None:
     assert parse("map\n" + ("." * 1000 + "\n") * 1000 + "end\n", "t").tree is not None
 
 
+@pytest.mark.slow  # parses files at the size limits
 def test_comment_lines_cost_nothing_and_stay_glyphs_in_a_map() -> None:
     text = "# note\n" * 200_000 + "mission m\nmap\n# # .\nend\n"
     result = parse(text, "t")

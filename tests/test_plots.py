@@ -89,6 +89,7 @@ def test_snapshots_at_formation_changes(run: Run) -> None:
     assert picks[0] == 0 and picks[-1] == len(run.times) - 1 and len(picks) <= 8
 
 
+@pytest.mark.slow  # draws whole runs
 def test_strip_panels_split_at_input_changes(tmp_path: Path, mission: Mission, run: Run) -> None:
     bounds = plots.strip_bounds(run, 5)
     assert len(bounds) == 5
@@ -117,6 +118,7 @@ def test_strip_captions_say_what_the_inputs_did_over_the_panel(run: Run) -> None
     assert plots.inputs_over(run, k, k + 1) == f"{name}: {str(after).lower()}"
 
 
+@pytest.mark.slow  # draws whole runs
 def test_strip_without_input_changes(tmp_path: Path, mission: Mission) -> None:
     short = runs.good_run(mission)
     assert len(plots.strip_bounds(short, 3)) == 3
@@ -173,6 +175,7 @@ def test_animate(tmp_path: Path, mission: Mission, run: Run) -> None:
         assert_map_colours(np.asarray(im.convert("RGB"), dtype=int), 100)
 
 
+@pytest.mark.slow  # draws whole runs
 def test_any_region_names(tmp_path: Path) -> None:
     text = """mission other
 workspace 4 x 3 cell 0.5
@@ -213,6 +216,7 @@ guarantee always eventually (zone_a | zone_b)
     assert rgb(plots.plot_abstract(m, r, tmp_path / "other_abstract.png")).size
 
 
+@pytest.mark.slow  # draws whole runs
 def test_figures_for_one_run(tmp_path: Path, mission: Mission) -> None:
     short = runs.good_run(mission)
     out = figures(mission, short, tmp_path / "figs", max_frames=4)

@@ -133,6 +133,7 @@ def random_start(rng: np.random.Generator, spread: float = 0.45) -> np.ndarray:
 
 # -- fixed-time convergence and safety ---------------------------------------------------
 
+@pytest.mark.slow  # closed loops of the QP
 @pytest.mark.parametrize("settle_time", [1.0, 4.0, 10.0])
 def test_fixed_time_convergence(settle_time: float) -> None:
     qp = FormationQp(params(settle_time=settle_time))

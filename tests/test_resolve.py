@@ -284,6 +284,7 @@ def test_define_chain_too_deep() -> None:
     assert codes(text).count("E213") == 1
 
 
+@pytest.mark.slow  # resolves missions at the size limits
 def test_region_chain_too_deep() -> None:
     chain = [f"region r{k} = r{k + 1}" for k in range(2000)]
     text = add(*chain, "region r2000 = home", "guarantee always !r0")
@@ -615,6 +616,7 @@ def doubling_defines(levels: int) -> str:
                f"guarantee always eventually d{levels}")
 
 
+@pytest.mark.slow  # resolves missions at the size limits
 @pytest.mark.parametrize("levels", [13, 25, 2000])
 def test_doubling_defines_are_refused_in_linear_time(levels: int) -> None:
     """Reproduction: 25 levels of `define dk = dk-1 & dk-1` (901 bytes) hung lint."""
@@ -636,6 +638,7 @@ def test_defines_under_the_expansion_limit_are_fine() -> None:
     assert mission(doubling_defines(12)).guarantees[-1].body is not None
 
 
+@pytest.mark.slow  # resolves missions at the size limits
 def test_a_plain_formula_over_the_expansion_limit() -> None:
     big = "(home & goal & battery)"  # 5 nodes; 2^11 copies under 2^11 - 1 '|': 12,287 nodes
     for _ in range(11):

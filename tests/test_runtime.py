@@ -18,7 +18,7 @@ from swarmspec.abstraction.moves import MoveChecker
 from swarmspec.codegen import render as codegen
 from swarmspec.frontend import load, load_text
 from swarmspec.mission import Mission
-from swarmspec.simulation.simulate import load_module
+from swarmspec.simulation.simulate import import_file
 from swarmspec.synthesis import synthesize
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -33,7 +33,7 @@ def build_module(tmp_path: Path, mission_path: Path | None = None, text: str | N
     out = tmp_path / f"{name}.py"
     out.write_text(codegen.render_module(result.mission, synthesis.strategy, module_name=name,
                                          source_file="t.swarm"), "utf-8")
-    return load_module(out)
+    return import_file(out)  # the whole module: the tests read more than the simulator
 
 
 @pytest.fixture(scope="module")
@@ -237,6 +237,7 @@ def test_every_abstract_move_fits_in_the_controllers_box(spec: Path) -> None:
     assert_every_move_fits_the_box(mission)
 
 
+@pytest.mark.slow  # closed loops of the controller
 def test_every_move_of_random_missions_fits_the_box() -> None:
     count = 0
     for _, mission in random_missions(40):
@@ -285,6 +286,7 @@ def test_the_controller_remembers_the_inputs_it_entered_a_node_with(paper: Modul
     assert ctl.admissible_inputs() == [{"battery": False}]
 
 
+@pytest.mark.slow  # closed loops of the controller
 def test_every_solve_says_whether_the_certificate_held(tmp_path: Path) -> None:
     """The slow corridor: the moves start 1.15 m from the next centre, where the certificate
     needs more than max_speed, so part of each move runs uncertified; the paper's rows give
@@ -315,6 +317,7 @@ def _cost(x: np.ndarray, slots: np.ndarray, assignment: tuple[int, ...]) -> floa
     return float(sum(np.sum((rel[i] - centred[k]) ** 2) for i, k in enumerate(assignment)))
 
 
+@pytest.mark.slow  # closed loops of the controller
 @settings(max_examples=80, deadline=None)
 @given(st.integers(2, 6), st.integers(0, 10_000))
 def test_the_assignment_is_shortest_and_its_paths_do_not_cross(robots: int, seed: int) -> None:
@@ -344,6 +347,7 @@ def test_the_assignment_is_shortest_and_its_paths_do_not_cross(robots: int, seed
     assert slot_assignment(slots[list(shuffled)], slots, shuffled) == shuffled
 
 
+@pytest.mark.slow  # closed loops of the controller
 def test_the_triangle_apex_goes_to_the_top_of_the_column(tmp_path: Path) -> None:
     """Triangle -> vertical at the goal of the corridor-and-shaft map (the battery runs low
     there, the swarm heads home down the shaft): the apex (slot 0 of the triangle) takes
@@ -469,6 +473,7 @@ arrays: st.SearchStrategy[np.ndarray | list[list[float]]] = st.one_of(
              min_size=2, max_size=2))
 
 
+@pytest.mark.slow  # thousands of fuzzed controller inputs
 @settings(max_examples=150, deadline=None)
 @given(positions=arrays)
 @pytest.mark.filterwarnings("ignore:overflow:RuntimeWarning")  # positions of 1e19 m

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from types import ModuleType
 
 import numpy as np
 import pytest
@@ -13,6 +12,7 @@ from swarmspec import record
 from swarmspec.codegen import emit as compiler
 from swarmspec.frontend import load, load_text
 from swarmspec.mission import Mission
+from swarmspec.simulation.contract import ControllerModule
 from swarmspec.simulation.simulate import (
     RandomEnvironment,
     ScenarioError,
@@ -28,7 +28,7 @@ SCENARIO = ROOT / "specs" / "scenarios" / "paper_case.json"
 
 
 @pytest.fixture(scope="module")
-def paper(tmp_path_factory: pytest.TempPathFactory) -> tuple[Mission, ModuleType]:
+def paper(tmp_path_factory: pytest.TempPathFactory) -> tuple[Mission, ControllerModule]:
     mission = load(PAPER).mission
     assert mission is not None
     strategy = synthesize(mission).strategy
@@ -37,7 +37,7 @@ def paper(tmp_path_factory: pytest.TempPathFactory) -> tuple[Mission, ModuleType
     return mission, load_module(path)
 
 
-def test_same_seed_same_run(paper: tuple[Mission, ModuleType]) -> None:
+def test_same_seed_same_run(paper: tuple[Mission, ControllerModule]) -> None:
     mission, module = paper
     a = simulate(module, mission, RandomEnvironment(seed=4), duration=10.0, dt=0.01)
     b = simulate(module, mission, RandomEnvironment(seed=4), duration=10.0, dt=0.01)
@@ -45,7 +45,9 @@ def test_same_seed_same_run(paper: tuple[Mission, ModuleType]) -> None:
     assert a.word == b.word
 
 
-def test_random_environment_respects_the_assumptions(paper: tuple[Mission, ModuleType]) -> None:
+@pytest.mark.slow  # closed-loop simulations
+def test_random_environment_respects_the_assumptions(
+        paper: tuple[Mission, ControllerModule]) -> None:
     mission, module = paper
     for seed in range(3):
         run = simulate(module, mission, RandomEnvironment(seed=seed, stay=0.3), duration=30.0,
@@ -57,7 +59,8 @@ def test_random_environment_respects_the_assumptions(paper: tuple[Mission, Modul
                 assert nxt.inputs["battery"] == home, (now, nxt)
 
 
-def test_scenario_event_waits_for_an_admissible_step(paper: tuple[Mission, ModuleType]) -> None:
+def test_scenario_event_waits_for_an_admissible_step(
+        paper: tuple[Mission, ControllerModule]) -> None:
     mission, module = paper
     run = simulate(module, mission, load_scenario(SCENARIO, mission), duration=30.0, dt=0.01)
     low = [letter for letter in run.word if not letter.inputs["battery"]]
@@ -68,7 +71,7 @@ def test_scenario_event_waits_for_an_admissible_step(paper: tuple[Mission, Modul
     assert low[-1].cell == (0, 0) and after.inputs["battery"]  # ... and recharges at home
 
 
-def test_props_are_the_true_propositions(paper: tuple[Mission, ModuleType]) -> None:
+def test_props_are_the_true_propositions(paper: tuple[Mission, ControllerModule]) -> None:
     mission, module = paper
     run = simulate(module, mission, load_scenario(SCENARIO, mission), duration=10.0, dt=0.01)
     first = run.word[0]
@@ -153,7 +156,7 @@ def test_the_shipped_schema_is_a_valid_json_schema() -> None:
 
 
 def test_run_round_trips_through_its_files(tmp_path: Path,
-                                           paper: tuple[Mission, ModuleType]) -> None:
+                                           paper: tuple[Mission, ControllerModule]) -> None:
     mission, module = paper
     run = simulate(module, mission, RandomEnvironment(seed=1), duration=5.0, dt=0.01)
     record.save(run, tmp_path)

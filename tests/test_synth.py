@@ -9,7 +9,7 @@ import os
 from collections.abc import Callable
 
 import pytest
-from missions import random_missions
+from missions import GATE_MAP, random_missions
 from strategy_verifier import verify, verify_walks
 
 from swarmspec import synthesis as synth
@@ -41,6 +41,7 @@ def expected(path: str) -> bool:
     return EXPECTED.get(os.path.basename(path), True)
 
 
+@pytest.mark.slow  # synthesis of many missions
 @pytest.mark.parametrize("path", SPECS + UNREALIZABLE)
 def test_verdict_and_strategy(path: str) -> None:
     m = _mission(path)
@@ -119,6 +120,7 @@ def test_deterministic() -> None:
     assert synth.synthesize(m, backend="explicit").strategy == a.strategy
 
 
+@pytest.mark.slow  # synthesis of whole missions
 def test_paper_strategy_shape() -> None:
     m = _mission("specs/contract_example.swarm")
     s = synth.synthesize(m).strategy
@@ -129,6 +131,7 @@ def test_paper_strategy_shape() -> None:
     assert s.size == 21
 
 
+@pytest.mark.slow  # every back end on random missions, verified
 def test_random_missions_verified_and_backends_agree() -> None:
     realizable = 0
     for seed, m in random_missions(60):
@@ -141,29 +144,7 @@ def test_random_missions_verified_and_backends_agree() -> None:
     assert 10 <= realizable <= 50
 
 
-GATE = """mission gate
-workspace 5 x 3 cell 1.0
-map
-  . . # . .
-  H . . . G
-  . . # . .
-end
-legend
-  H = home
-  G = goal
-end
-region gate = cells (2,1)
-swarm
-  robots 3
-  radius 0.05
-  separation 0.3
-  max_speed 5.0
-end
-formation column = (0, -0.35) (0, 0) (0, 0.35)
-formation line = (-0.35, 0) (0, 0) (0.35, 0)
-input open : bool
-start home line
-assume always eventually open
+GATE = GATE_MAP.replace("input mode : {calm, busy, alarm}\n", "") + """assume always eventually open
 guarantee always (next gate -> next open)
 guarantee always eventually goal
 guarantee always eventually home
@@ -210,9 +191,10 @@ def _redirect(s: Strategy, node: int, target: int) -> Strategy:
     def copy(ref: int) -> int:
         if ref >= 0:
             return target
-        if ref == NOT_ADMISSIBLE:
+        index = choice_index(ref)
+        if index is None:  # NOT_ADMISSIBLE
             return ref
-        k, when, children = s.choices[choice_index(ref)]
+        k, when, children = s.choices[index]
         choices.append((k, when, tuple(copy(c) for c in children)))
         return choice_ref(len(choices) - 1)
 
@@ -257,21 +239,24 @@ def test_unused_bool_inputs_do_not_grow_the_strategy() -> None:
         assert res.strategy is not None
         assert (res.strategy.moves, res.strategy.choices) == (base.moves, base.choices), k
         assert res.strategy.outputs == base.outputs
-        assert res.details["cross_check"].startswith("skipped")
+        assert res.cross_check is not None and res.cross_check.startswith("skipped")
 
 
+@pytest.mark.slow  # synthesis of many missions
 def test_ten_bool_inputs_are_decided_by_the_bdd_path_alone() -> None:
     m = _mission("specs/paper_signals.swarm")
     res = synth.synthesize(m)
     assert res.realizable
-    assert res.details["cross_check"].startswith("skipped: the explicit game would have "
-                                                 f"{44 * 4 ** 10} states")
+    assert res.cross_check is not None
+    assert res.cross_check.startswith("skipped: the explicit game would have "
+                                      f"{44 * 4 ** 10} states")
     s = res.strategy
     assert s is not None
     assert s.size < 200 and len(s.choices) < 4000  # not nodes x 2^10 x 2^10
     assert verify_walks(m, s, walks=40, steps=300, seed=1) == []
 
 
+@pytest.mark.slow  # synthesis of many missions
 def test_both_engines_give_the_same_strategy_on_random_missions() -> None:
     """Extraction reads either engine's ranks: equal strategies mean equal layers."""
     for seed, m in random_missions(30):

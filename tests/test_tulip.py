@@ -17,6 +17,7 @@ pytest.importorskip("tulip")
 warnings.filterwarnings("ignore")
 
 
+@pytest.mark.slow  # TuLiP on every spec
 @pytest.mark.parametrize("path", sorted(glob.glob("specs/*.swarm"))
                          + sorted(glob.glob("specs/unrealizable/*.swarm")))
 def test_specs_agree(path: str) -> None:
@@ -26,6 +27,7 @@ def test_specs_agree(path: str) -> None:
     assert tulip_backend.synthesize(m, strategy=False).realizable == ours
 
 
+@pytest.mark.slow  # TuLiP on random missions
 def test_random_missions_agree() -> None:
     verdicts = []
     for seed, m in random_missions(60, first_seed=1000):

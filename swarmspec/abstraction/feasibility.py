@@ -219,7 +219,7 @@ def _decoded(stored: Stored | None, starts: list[Start]) -> tuple[bool, Failure 
     if not isinstance(stored, list) or len(stored) != 5:
         return False, None
     start, outcome, context, offset, deformation = stored
-    found = moves.decoded(outcome)  # type: ignore[arg-type]
+    found = moves.decoded(outcome)  # type: ignore[arg-type]  # untrusted JSON: decoded checks it
     if found is None or not isinstance(start, str) or not isinstance(context, bool) \
             or not isinstance(deformation, str) or not isinstance(offset, list) \
             or len(offset) != 2 or not all(isinstance(v, (int, float)) for v in offset):

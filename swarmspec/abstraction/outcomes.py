@@ -22,6 +22,14 @@ fingerprint is the same in every process and working directory. Parsing them cos
 60 ms, so each one's imports are kept in `folder()/imports.json` (`SCANS`) under the hash
 of its bytes and used only while that matches (a warm digest takes about 3 ms).
 
+Every file is written atomically (`swarmspec.files`). Trimming (`_trim`, past
+`MAX_STORE_FINGERPRINTS` or `MAX_STORE_BYTES`) deletes only the folders the store made: a
+40-hex-digit name holding the `MARKER` file the store writes in each, file by file, never
+through a symbolic link, and never a folder holding anything the store does not write; it
+also removes temporaries left by a killed process. The folder may be a link to a folder of
+the user's: nothing else in it is touched. (A folder written before the marker existed gets
+it when it is written again.)
+
 `SWARMSPEC_FEASIBILITY_STORE=off` in the environment turns it off. A file that cannot be
 read or written is treated as empty: the store only saves time.
 """
@@ -29,17 +37,21 @@ read or written is treated as empty: the store only saves time.
 from __future__ import annotations
 
 import ast
+import contextlib
 import dataclasses
 import hashlib
 import json
 import os
-import shutil
+import re
+import stat
 import sys
+import time
 from functools import cache
 from importlib import util
 from pathlib import Path
 
-from swarmspec import locations
+from swarmspec import files, locations
+from swarmspec.limits import MAX_STORE_BYTES, MAX_STORE_ENTRIES, MAX_STORE_FINGERPRINTS
 from swarmspec.mission import Mission
 
 FORMAT = 1
@@ -56,14 +68,20 @@ ROOT = Path(__file__).resolve().parent.parent
 """The folder of the `swarmspec` package (this file's grandparent, whatever the working
 directory)."""
 LIBRARIES = ("numpy", "casadi", "scipy")
-MAX_FILES = 256
-"""Fingerprints kept; the least recently written go first."""
-MAX_BYTES = 256 * 2**20
-"""And at most this much on disk in all (a 16 x 16 map's answers take about 1 MB)."""
-MAX_ENTRIES = 200_000
-"""Answers kept per section of a fingerprint (about 20 MB); past that, new ones are not
-saved."""
 SWITCH = "SWARMSPEC_FEASIBILITY_STORE"
+ENTRY = re.compile(r"[0-9a-f]{40}\Z")
+"""The name of a fingerprint's folder (`OutcomeStore.for_mission`)."""
+MARKER = ".swarmspec-feasibility-store"
+"""Written in every fingerprint's folder: `_trim` deletes no folder without it."""
+MARKER_TEXT = ("This folder is a fingerprint of swarmspec's feasibility store "
+               "(swarmspec/abstraction/outcomes.py); swarmspec deletes it when the store is "
+               "trimmed.\n")
+SECTION_FILE = re.compile(r"[a-z_]+\.json\Z")
+"""The files of a fingerprint's folder, one per section."""
+LEGACY_TEMPORARY = re.compile(r"\.[a-z_]+\.json\.[0-9]+\Z")
+"""`.SECTION.json.PID`: a temporary written by swarmspec before `swarmspec.files`."""
+STALE_SECONDS = 600.0
+"""A temporary this old was left by a process that died: trimming removes it."""
 
 Key = tuple[object, ...]
 Stored = list[object]
@@ -214,12 +232,10 @@ def _read_scans(where: Path, scanner: str) -> dict[str, Scan]:
 
 
 def _write_scans(where: Path, scanner: str, scans: dict[str, Scan]) -> None:
-    partial = where.with_name(f".{where.name}.{os.getpid()}")
     try:
         where.parent.mkdir(parents=True, exist_ok=True)
-        partial.write_text(json.dumps({"format": FORMAT, "scanner": scanner, "modules": scans},
-                                      sort_keys=True), encoding="utf-8")
-        os.replace(partial, where)
+        files.write_text(where, json.dumps({"format": FORMAT, "scanner": scanner,
+                                            "modules": scans}, sort_keys=True))
     except OSError:
         return  # the next process scans again
 
@@ -282,7 +298,7 @@ class OutcomeStore:
         if self.where is None:
             return
         new = self._new.setdefault(section, {})
-        if len(new) + len(self._stored.get(section, ())) < MAX_ENTRIES:
+        if len(new) + len(self._stored.get(section, ())) < MAX_STORE_ENTRIES:
             new[_text(key)] = value
 
     def save(self) -> None:
@@ -291,6 +307,7 @@ class OutcomeStore:
             return
         try:
             self.where.mkdir(parents=True, exist_ok=True)
+            _mark(self.where)
             for section, new in sorted(self._new.items()):
                 if new:
                     self._stored[section] = _write(self.where / f"{section}.json", new)
@@ -321,23 +338,108 @@ def _read(path: Path) -> dict[str, Stored]:
 def _write(path: Path, new: dict[str, Stored]) -> dict[str, Stored]:
     """Add `new` to the file at `path` (atomically); what it holds afterwards."""
     merged = {**_read(path), **new}
-    partial = path.with_name(f".{path.name}.{os.getpid()}")
-    partial.write_text(json.dumps({"format": FORMAT, "answers": merged}, sort_keys=True),
-                       encoding="utf-8")
-    os.replace(partial, path)
+    files.write_text(path, json.dumps({"format": FORMAT, "answers": merged}, sort_keys=True))
     return merged
 
 
+def _mark(entry: Path) -> None:
+    """Write the marker that tells `_trim` this folder is the store's own."""
+    marker = entry / MARKER
+    if not marker.is_file():
+        files.write_text(marker, MARKER_TEXT)
+
+
+def _owned(entry: os.DirEntry[str]) -> bool:
+    """Whether `entry` of the store's folder is a fingerprint's folder this store made: a
+    real folder (not a symbolic link) with an `ENTRY` name holding the `MARKER` file."""
+    if not ENTRY.match(entry.name) or not entry.is_dir(follow_symlinks=False):
+        return False
+    try:
+        return stat.S_ISREG(os.lstat(os.path.join(entry.path, MARKER)).st_mode)
+    except OSError:
+        return False
+
+
+def _temporary(name: str) -> bool:
+    """A temporary file of the store's writes (`swarmspec.files`, or `.NAME.PID` as written
+    before it)."""
+    return files.is_temporary(name) or LEGACY_TEMPORARY.match(name) is not None
+
+
+def _contents(entry: Path) -> tuple[int, list[Path], bool]:
+    """The bytes the store's files in `entry` take, those files (the marker last), and
+    whether anything else is there (then the folder is never deleted). Temporaries older
+    than `STALE_SECONDS` are removed on the way: their process died before renaming them."""
+    size, mine, foreign, marker = 0, [], False, None
+    now = time.time()
+    with os.scandir(entry) as found:
+        for item in found:
+            st = item.stat(follow_symlinks=False)
+            if not stat.S_ISREG(st.st_mode):
+                foreign = True  # a folder or a link: not something the store writes
+            elif _temporary(item.name):
+                if now - st.st_mtime > STALE_SECONDS:
+                    with contextlib.suppress(OSError):
+                        os.unlink(item.path)
+                    continue
+                mine.append(Path(item.path))
+            elif item.name == MARKER:
+                marker = Path(item.path)
+                continue
+            elif SECTION_FILE.match(item.name):
+                mine.append(Path(item.path))
+            else:
+                foreign = True
+            size += st.st_size
+    return size, [*mine, *([marker] if marker else [])], foreign
+
+
+def _remove_stale_scans(where: Path) -> None:
+    """Temporaries of `SCANS` in the store's own folder whose process died."""
+    now = time.time()
+    with os.scandir(where) as found:
+        for item in found:
+            if item.name.startswith(f".{SCANS}.") and _temporary(item.name) \
+                    and item.is_file(follow_symlinks=False) \
+                    and now - item.stat(follow_symlinks=False).st_mtime > STALE_SECONDS:
+                with contextlib.suppress(OSError):
+                    os.unlink(item.path)
+
+
+def _delete(entry: Path, mine: list[Path]) -> None:
+    """Remove the store's files in `entry` (the marker last) and then the folder; a file
+    that appeared meanwhile keeps the folder (rmdir fails on a folder that is not empty)."""
+    for path in mine:
+        with contextlib.suppress(OSError):
+            os.unlink(path)
+    with contextlib.suppress(OSError):
+        os.rmdir(entry)
+
+
 def _trim(where: Path) -> None:
-    """Keep the most recently written fingerprints, at most MAX_FILES and MAX_BYTES."""
+    """Keep the most recently written fingerprints, at most MAX_STORE_FINGERPRINTS and
+    MAX_STORE_BYTES.
+
+    Only the store's own folders count and are deleted (`_owned`: the name and the marker),
+    file by file, never through a symbolic link, and only while they hold nothing but the
+    store's files: whatever else lives in `where` (it may be a link to a folder of the
+    user's) is never touched."""
+    _remove_stale_scans(where)
     sized = []
-    for kept in where.iterdir():
-        if kept.is_dir():
-            size = sum(p.stat().st_size for p in kept.iterdir())
-            sized.append((kept.stat().st_mtime_ns, kept.name, kept, size))
+    with os.scandir(where) as found:
+        for entry in found:
+            if _owned(entry):
+                st = entry.stat(follow_symlinks=False)
+                size, mine, foreign = _contents(Path(entry.path))
+                with contextlib.suppress(OSError):  # a temporary removed is no new answer
+                    os.utime(entry.path, ns=(st.st_atime_ns, st.st_mtime_ns),
+                             follow_symlinks=False)
+                sized.append((st.st_mtime_ns, entry.name, Path(entry.path), size, mine,
+                              foreign))
     sized.sort(reverse=True)  # newest first
     total = 0
-    for count, (_, _, kept, size) in enumerate(sized):
+    for count, (_, _, kept, size, mine, foreign) in enumerate(sized):
         total += size
-        if count >= MAX_FILES or (count > 0 and total > MAX_BYTES):
-            shutil.rmtree(kept, ignore_errors=True)
+        full = count >= MAX_STORE_FINGERPRINTS or (count > 0 and total > MAX_STORE_BYTES)
+        if full and not foreign:
+            _delete(kept, mine)

@@ -20,7 +20,9 @@ matplotlib.use("Agg")
 
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
 
+from swarmspec import files  # noqa: E402
 from swarmspec.campaign.perturb import KEYS, PERTURBATIONS  # noqa: E402
 from swarmspec.campaign.summary import Group  # noqa: E402
 
@@ -80,8 +82,7 @@ def distributions(lines: Sequence[Line], groups: Sequence[Group], path: Path) ->
             ax.set_title(mine[0].mission, fontsize=9)
         row[0].legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path)
     return path
 
 
@@ -111,9 +112,17 @@ def failure_rate(groups: Sequence[Group], path: Path) -> Path | None:
         ax.set_ylim(-0.03, 1.03)
         ax.legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path)
     return path
+
+
+def _save(fig: Figure, path: Path) -> None:
+    """Write `fig` as a PNG, atomically (`swarmspec.files`), and close it."""
+    try:
+        with files.replacing(path) as fh:
+            fig.savefig(fh, format="png", dpi=110)
+    finally:
+        plt.close(fig)
 
 
 def figures(lines: Sequence[Line], groups: Sequence[Group], out: Path) -> list[Path]:

@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from swarmspec import files
 from swarmspec.campaign import perturb, store
 from swarmspec.campaign.execute import Executor
 from swarmspec.campaign.spec import RunSpec, Target, plan
@@ -98,7 +99,7 @@ def run(campaign: Campaign, out: Path, executor: Executor, *, resume: bool = Fal
 
 def write_summary(out: Path, groups: Sequence[Group]) -> None:
     out.mkdir(parents=True, exist_ok=True)
-    (out / SUMMARY_JSON).write_text(json.dumps([g.to_json() for g in groups], indent=1,
-                                               sort_keys=True) + "\n", encoding="utf-8")
-    (out / SUMMARY_TEXT).write_text(render(groups, commands=len(max(
-        (g.reproduce for g in groups), key=len, default=()))) + "\n", encoding="utf-8")
+    files.write_text(out / SUMMARY_JSON, json.dumps([g.to_json() for g in groups], indent=1,
+                                                    sort_keys=True) + "\n")
+    files.write_text(out / SUMMARY_TEXT, render(groups, commands=len(max(
+        (g.reproduce for g in groups), key=len, default=()))) + "\n")

@@ -5,6 +5,10 @@ module hashes, runs, seed, duration, dt, perturbation grid). Every later line is
 (`worker.run_one`). `--resume` reopens the file, checks the header describes the same
 campaign, keeps every complete line and drops a last line cut off by a kill; the runs
 whose lines are there are not run again.
+
+The file is only ever appended to, one synced line at a time; the header is written whole
+(`swarmspec.files`), and a cut-off last line is dropped by writing the complete lines to a
+new file that replaces the record, never by truncating it in place.
 """
 
 from __future__ import annotations
@@ -15,7 +19,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any, TextIO
 
-from swarmspec import __version__
+from swarmspec import __version__, files
 from swarmspec.campaign.perturb import label
 from swarmspec.campaign.spec import RunSpec, Target
 
@@ -96,8 +100,9 @@ class Store:
             raise StoreError(f"{self.path}: --resume needs the same campaign, but "
                              + "; ".join(differ) + " (choose another --out for a new one)")
         if end != self.path.stat().st_size:
-            with self.path.open("r+b") as f:
-                f.truncate(end)
+            # never truncated in place: the complete lines replace the file at once, so a
+            # full disk leaves the record as it was
+            files.write_bytes(self.path, self.path.read_bytes()[:end])
         self.results = results
 
     def append(self, line: Mapping[str, Any]) -> None:
@@ -105,8 +110,7 @@ class Store:
         if self._file is None:
             if self._head is not None:
                 self.path.parent.mkdir(parents=True, exist_ok=True)
-                self.path.write_text(json.dumps(self._head, sort_keys=True) + "\n",
-                                     encoding="utf-8")
+                files.write_text(self.path, json.dumps(self._head, sort_keys=True) + "\n")
             self._file = self.path.open("a", encoding="utf-8")
         self._file.write(json.dumps(line, sort_keys=True) + "\n")
         self._file.flush()

@@ -16,14 +16,14 @@ import socket
 import tempfile
 import time
 from pathlib import Path
-from types import ModuleType
 from typing import Any
 
-from swarmspec import monitor
+from swarmspec import files, monitor
 from swarmspec.campaign.perturb import disturbance, label
 from swarmspec.campaign.spec import RunSpec, Target
 from swarmspec.mission import Mission
 from swarmspec.record import Run
+from swarmspec.simulation.contract import ControllerModule
 from swarmspec.simulation.simulate import RandomEnvironment, load_module, simulate
 
 RESULT_VERSION = 1
@@ -32,11 +32,11 @@ UNREPEATABLE = ("wall_s", "cpu_s", "worker")
 """The fields of a line that depend on where and when the run executed, not on its seed."""
 
 
-_modules: dict[str, ModuleType] = {}
+_modules: dict[str, ControllerModule] = {}
 _folder: list[Path] = []
 
 
-def _module(target: Target) -> ModuleType:
+def _module(target: Target) -> ControllerModule:
     """The target's controller module, imported from a temporary file of this process."""
     if target.module_sha256 not in _modules:
         if not _folder:
@@ -44,7 +44,7 @@ def _module(target: Target) -> ModuleType:
             atexit.register(shutil.rmtree, folder, ignore_errors=True)
             _folder.append(folder)
         path = _folder[0] / f"{target.module_name}_{target.module_sha256[:12]}.py"
-        path.write_text(target.module_text, encoding="utf-8")
+        files.write_text(path, target.module_text)
         _modules[target.module_sha256] = load_module(path)
     return _modules[target.module_sha256]
 

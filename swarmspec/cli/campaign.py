@@ -29,6 +29,7 @@ from swarmspec.cli.common import (
     in_range,
     realizable,
     simulation_problem,
+    unwritable,
     warn_if_vacuous,
 )
 from swarmspec.cli.output import Output
@@ -184,10 +185,22 @@ def run(args: argparse.Namespace) -> int:
         signal.signal(signal.SIGTERM, previous)
 
 
+def _folders_problem(out: Path | None) -> str | None:
+    """Why the campaign (in `out`, given with --out; None: the default folder under the
+    runs folder) or the module cache cannot be written; asked before any run."""
+    return (unwritable(out, "--out") if out is not None
+            else unwritable(locations.runs_dir() / "campaign", None, "--out DIR")) \
+        or unwritable(locations.cache_dir(), None)
+
+
 def _campaign(args: argparse.Namespace) -> int:
     grid = _options(args)
     if isinstance(grid, int):
         return grid
+    problem = _folders_problem(Path(args.out) if args.out else None)
+    if problem is not None:
+        error(problem)
+        return EXIT_CANNOT_RUN
     targets = _targets(args.files)
     if isinstance(targets, int):
         return targets
@@ -209,6 +222,10 @@ def _campaign(args: argparse.Namespace) -> int:
                                draw=not args.no_figures)
     except (StoreError, ExecuteError) as exc:
         error(str(exc))
+        return EXIT_CANNOT_RUN
+    except OSError as exc:  # a full disk: every line written so far is whole in the record
+        error(f"cannot write {exc.filename or out}: {exc.strerror or exc}; the finished runs "
+              f"are in {out / FILE}: free some space and run the same command with --resume")
         return EXIT_CANNOT_RUN
     except KeyboardInterrupt:
         bar.close()

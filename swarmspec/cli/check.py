@@ -137,17 +137,16 @@ def print_report(path: str, result: SynthesisResult, total: float | None = None,
     if reason is not None:
         print(f"  reason: {reason.line} (swarmspec explain {path}: the counter-play)")
     print(f"  transition system: {result.states} states, {result.edges} edges")
-    dropped = result.details.get("pruned_moves", 0)
-    if dropped:
-        print(f"    ({dropped} geometrically possible moves dropped: the controller does not "
-              "carry them out within settle_time from every arrival it accepts)")
-    reshuffled = result.details.get("reshuffled_switches", 0)
-    if reshuffled:
-        recovered = result.details.get("recovered_switches", 0)
-        print(f"    ({reshuffled} formation switches re-assign robots to slots; {recovered} of "
-              "them the controller carries out only that way, not with robot i in slot i)")
-    if "cross_check" in result.details:
-        print(f"  cross-check with the explicit game: {result.details['cross_check']}")
+    moves = result.abstraction
+    if moves is not None and moves.pruned_moves:
+        print(f"    ({moves.pruned_moves} geometrically possible moves dropped: the controller "
+              "does not carry them out within settle_time from every arrival it accepts)")
+    if moves is not None and moves.reshuffled_switches:
+        print(f"    ({moves.reshuffled_switches} formation switches re-assign robots to slots; "
+              f"{moves.recovered_switches} of them the controller carries out only that way, "
+              "not with robot i in slot i)")
+    if result.cross_check is not None:
+        print(f"  cross-check with the explicit game: {result.cross_check}")
     if result.realizable:
         print(f"  strategy: {result.strategy_nodes} nodes")
         warn_if_vacuous(path, result)
@@ -161,15 +160,15 @@ def print_report(path: str, result: SynthesisResult, total: float | None = None,
 def print_pruning(result: SynthesisResult) -> None:
     """When the dropped moves are why the mission is unrealizable: which goal region the
     start lost, the main reason and the fix."""
-    cause = result.details.get("pruning")
-    if not cause:
+    cause = None if result.abstraction is None else result.abstraction.pruning
+    if cause is None:
         return
-    lost = cause["unreachable"]
+    lost = cause.unreachable
     head = (f"the dropped moves are the cause: the start can no longer reach "
             f"{', '.join(repr(r) for r in lost)}" if lost else "the dropped moves are the cause")
     print(f"  {head}")
-    print(f"    {cause['message']}")
-    print(f"    fix: {cause['fix']}")
+    print(f"    {cause.message}")
+    print(f"    fix: {cause.fix}")
 
 
 def reason_json(reason: Reason) -> dict[str, Any]:
@@ -187,17 +186,18 @@ def peak_memory_mb() -> float:
 def report(path: str, result: SynthesisResult, total: float | None = None) -> dict[str, Any]:
     """The JSON report of `check --format json`."""
     why = result.explanation
+    moves = result.abstraction
     return {
         "file": path, "realizable": result.realizable, "backend": result.backend,
         "dfts": {"states": result.states, "edges": result.edges},
         "strategy_nodes": result.strategy_nodes, "timings": result.timings,
-        "pruned_moves": result.details.get("pruned_moves", 0),
-        "reshuffled_switches": result.details.get("reshuffled_switches", 0),
-        "recovered_switches": result.details.get("recovered_switches", 0),
-        "pruning": result.details.get("pruning"),
+        "pruned_moves": 0 if moves is None else moves.pruned_moves,
+        "reshuffled_switches": 0 if moves is None else moves.reshuffled_switches,
+        "recovered_switches": 0 if moves is None else moves.recovered_switches,
+        "pruning": None if moves is None or moves.pruning is None else moves.pruning.to_json(),
         "total_seconds": None if total is None else round(total, 4),
         "peak_memory_mb": peak_memory_mb(),
-        "cross_check": result.details.get("cross_check"),
+        "cross_check": result.cross_check,
         "explanation": None if why is None else {
             "kind": why.kind, "message": why.message,
             "core": [{"file": c.span.file, "line": c.span.line, "column": c.span.column,

@@ -10,7 +10,7 @@ from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, TextIO
 
-from swarmspec import pipeline
+from swarmspec import files, locations, pipeline
 from swarmspec.cli.output import EXIT_CANNOT_RUN, EXIT_ERRORS, EXIT_OK, Output, error
 from swarmspec.controller.params import Param
 from swarmspec.diagnostics import render_all, summary
@@ -32,7 +32,7 @@ if TYPE_CHECKING:
 __all__ = ["DT", "DURATION", "EXIT_CANNOT_RUN", "EXIT_ERRORS", "EXIT_OK", "SEED", "STDIN",
            "add_command", "add_dt", "add_duration", "add_format", "display_name", "error", "expand",
            "in_range", "load", "print_why", "read_input", "realizable", "simulation_problem",
-           "synthesized", "warn_if_vacuous"]
+           "synthesized", "unwritable", "warn_if_vacuous"]
 
 
 def in_range(param: Param) -> Callable[[str], float]:
@@ -104,6 +104,20 @@ def simulation_problem(duration: float, dt: float, mission: Mission) -> str | No
         return (f"--duration {duration:g} s at --dt {dt:g} s is {steps:,} steps; the limit is "
                 f"{MAX_SIMULATION_STEPS:,} (a larger --dt or a shorter run)")
     return None
+
+
+def unwritable(folder: Path, option: str | None, fix: str = "") -> str | None:
+    """Why the command could not write its files in `folder`, the folder given with
+    `option` (`--out`), or, with None, a default folder under the user's swarmspec folder
+    (`fix` names the option that chooses another); None when it can. Commands ask before
+    any work, so an unwritable folder costs no run (`files.folder_problem`)."""
+    problem = files.folder_problem(folder)
+    if problem is None:
+        return None
+    if option is not None:
+        return f"{option} {folder}: {problem}; choose another {option}"
+    return (f"cannot write {folder} (a default folder, under {locations.home()}): {problem}; "
+            "set SWARMSPEC_HOME to a writable folder" + (f" or give {fix}" if fix else ""))
 
 
 def display_name(path: str, stdin_name: str | None = None) -> str:

@@ -7,8 +7,15 @@ import sys
 import time
 from pathlib import Path
 
-from swarmspec import pipeline
-from swarmspec.cli.common import EXIT_OK, add_command, realizable, warn_if_vacuous
+from swarmspec import files, locations, pipeline
+from swarmspec.cli.common import (
+    EXIT_OK,
+    STDIN,
+    add_command,
+    realizable,
+    unwritable,
+    warn_if_vacuous,
+)
 from swarmspec.cli.output import Output, envelope
 from swarmspec.codegen import emit
 
@@ -16,6 +23,7 @@ EXAMPLES = """\
 examples:
   swarmspec compile specs/paper_case.swarm
   swarmspec compile specs/paper_case.swarm -o robot/ctl.py --name ctl
+  swarmspec compile specs/paper_case.swarm -o - > ctl.py   # standard output
   swarmspec compile specs/paper_case.swarm --format json   # the JSON artifact; stdout: one
                                                            # document (docs/cli-output.schema.json)
 exit status: 0 written, 1 errors or unrealizable (nothing written), 2 cannot run
@@ -27,8 +35,10 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
                     EXAMPLES)
     p.add_argument("file", metavar="MISSION")
     p.add_argument("-o", "--output", metavar="OUT",
-                   help="output file (default: <mission>.py or .json in the user's swarmspec "
-                        "build folder, ~/.cache/swarmspec/build)")
+                   help="output file, written atomically, never read (default: <mission>.py "
+                        "or .json in the user's swarmspec build folder, "
+                        "~/.cache/swarmspec/build); - for standard output; the mission "
+                        "itself, a folder or a device is refused")
     p.add_argument("--name", help="module name (default: the mission name)")
     p.add_argument("--format", choices=("python", "json"), default="python",
                    help="python (default): the controller module; json: the JSON artifact, and "
@@ -66,10 +76,62 @@ def import_hint(out: Path) -> str:
             f"{str(out.with_name('ctl.py'))!r} (or load it with importlib)")
 
 
+STDOUT = "-"
+"""`-o -`: the module on standard output."""
+
+
+def output_problem(args: argparse.Namespace) -> str | None:
+    """Why `-o` (or the default output's folder) cannot be written, asked before any work:
+    the mission itself (by any name: `./m.swarm`, a symbolic or a hard link), a folder or a
+    special file (a device, a pipe: swarmspec writes a temporary file beside the output and
+    renames it over, which only a regular file allows), a folder that cannot be written;
+    None when it can. `-o` is never read."""
+    if args.output is None:
+        return unwritable(locations.build_dir(), None, "-o FILE")
+    if args.output == STDOUT:
+        if args.format == "json":
+            return ("-o - writes the artifact to standard output, but --format json prints "
+                    "its one JSON document there; give -o FILE")
+        return None
+    target = Path(args.output)
+    if args.file != STDIN and files.same_file(args.file, target):
+        suffix = ".json" if args.format == "json" else ".py"
+        other = Path(args.file).with_suffix(suffix)
+        if files.same_file(args.file, other):
+            other = Path(args.file).with_name(f"ctl{suffix}")
+        return (f"-o {args.output} is the mission file {args.file} itself: its module would "
+                f"overwrite the mission; give another output, e.g. -o {other}")
+    found = files.not_regular(target)
+    if found == "folder":
+        inside = target / f"{Path(args.file).stem if args.file != STDIN else 'ctl'}" \
+            f"{'.json' if args.format == 'json' else '.py'}"
+        return f"-o {args.output} is a folder; give a file in it, e.g. -o {inside}"
+    if found is not None:
+        return (f"-o {args.output} is a {found}, not a regular file: swarmspec writes its "
+                "output to a temporary file beside it and renames it over, which only a "
+                "regular file allows; give a file path, or -o - for standard output")
+    problem = files.output_file_problem(target)
+    return None if problem is None else f"-o {args.output}: {problem}; choose another -o"
+
+
+def write_stdout(text: str, out: Output) -> int | None:
+    """The module on standard output; an exit code if it cannot be written."""
+    try:
+        sys.stdout.write(text)
+        sys.stdout.flush()
+    except OSError as exc:
+        return out.cannot_run(f"cannot write the module to standard output: "
+                              f"{exc.strerror or exc}")
+    return None
+
+
 @envelope("compile")
 def run(args: argparse.Namespace, out: Output) -> int:
     """Lint, check realizability, synthesize and write the controller module."""
     t0 = time.perf_counter()
+    problem = output_problem(args)
+    if problem is not None:
+        return out.cannot_run(problem)
     done = realizable(args.file, out)
     if isinstance(done, int):
         return done
@@ -80,12 +142,24 @@ def run(args: argparse.Namespace, out: Output) -> int:
     name = module_name(args, mission.name, out)
     if isinstance(name, int):
         return name
+    if args.output == STDOUT:
+        text = emit.render_text(mission, strategy, module_name=name, fmt=args.format,
+                                source_file=args.file)
+        failed = write_stdout(text, out)
+        if failed is not None:
+            return failed
+        print(f"{args.file}: wrote the module to standard output "
+              f"({len(text.encode('utf-8')) / 1024:.1f} KiB, strategy of {strategy.size} "
+              f"nodes) in {time.perf_counter() - t0:.2f} s", file=sys.stderr)
+        return EXIT_OK
     target = Path(args.output) if args.output else emit.default_output(name, args.format)
     try:
         artifact = pipeline.compile_controller(mission, strategy, out=target, module_name=name,
                                                fmt=args.format, source_file=args.file)
     except OSError as exc:
-        return out.cannot_run(f"cannot write {target}: {exc.strerror}")
+        return out.cannot_run(f"cannot write {target}: {exc.strerror or exc}; nothing was "
+                              f"written, and a {target} that was there is unchanged (free "
+                              "some space, or choose another -o)")
     size = len(artifact.text.encode("utf-8"))
     if out.json:
         out.result = {"output": str(target), "module": name, "format": args.format,

@@ -5,9 +5,16 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from swarmspec import pipeline
+from swarmspec import locations, pipeline
 from swarmspec.cli import check, lint, simulate
-from swarmspec.cli.common import EXIT_ERRORS, add_command, add_duration, load, simulation_problem
+from swarmspec.cli.common import (
+    EXIT_ERRORS,
+    add_command,
+    add_duration,
+    load,
+    simulation_problem,
+    unwritable,
+)
 from swarmspec.cli.output import Output
 from swarmspec.codegen import emit
 from swarmspec.diagnostics import summary
@@ -32,13 +39,21 @@ def scenario_for(path: Path) -> Path | None:
 
 def run(args: argparse.Namespace) -> int:
     """The stages in order, each narrated with the command that runs it alone."""
-    print(f"\n== lint: swarmspec lint {args.file}")
     report = Output("demo")  # text only: the demo narrates, it has no JSON form
+    if args.out:
+        problem = simulate.output_folders_problem(Path(args.out), True)
+        if problem is not None:
+            return report.cannot_run(problem)
+    print(f"\n== lint: swarmspec lint {args.file}")
     checked = load(args.file, report)
     if isinstance(checked, int):
         return checked
     mission = checked.mission
     assert mission is not None
+    problem = (None if args.out else simulate.output_folders_problem(
+        simulate.default_out(mission), False)) or unwritable(locations.build_dir(), None)
+    if problem is not None:
+        return report.cannot_run(problem)
     problem = simulation_problem(args.duration, 0.01, mission)
     if problem is not None:
         return report.cannot_run(problem)
@@ -52,8 +67,13 @@ def run(args: argparse.Namespace) -> int:
     name = emit.default_module_name(mission.name)
     module = emit.default_output(name, "python")
     print(f"\n== compile: swarmspec compile {args.file} -o {module}")
-    artifact = pipeline.compile_controller(mission, result.strategy, out=module,
-                                           source_file=args.file)
+    try:
+        artifact = pipeline.compile_controller(mission, result.strategy, out=module,
+                                               source_file=args.file)
+    except OSError as exc:
+        return report.cannot_run(f"cannot write {module}: {exc.strerror or exc}; a {module} "
+                                 "that was there is unchanged (free some space, or set "
+                                 "SWARMSPEC_HOME to another folder)")
     print(f"wrote {artifact.path} ({len(artifact.text.encode('utf-8')) / 1024:.1f} KiB)")
     scenario = scenario_for(Path(args.file))
     out = Path(args.out) if args.out else simulate.default_out(mission)

@@ -64,11 +64,11 @@ def parse_query(args: argparse.Namespace) -> tuple[State, State | None] | str:
         return (state, None) if state else \
             f"--state {args.state!r}: write a state as \"(c,r) FORMATION\", e.g. \"(0,0) line\""
     parts = args.move.split("->")
-    ends = [parse_state(p) for p in parts] if len(parts) == 2 else [None]
-    if None in ends:
+    source, target = (parse_state(p) for p in parts) if len(parts) == 2 else (None, None)
+    if source is None or target is None:
         return (f"--move {args.move!r}: write a move as \"(c,r) F -> (c,r) G\", e.g. "
                 "\"(0,0) line -> (1,0) line\"")
-    return ends[0], ends[1]  # type: ignore[return-value]
+    return source, target
 
 
 @envelope("explain")

@@ -4,12 +4,10 @@ from __future__ import annotations
 
 import argparse
 import difflib
-import os
-import shutil
 import sys
-import tempfile
 from pathlib import Path
 
+from swarmspec import files
 from swarmspec.cli.common import (
     EXIT_CANNOT_RUN,
     EXIT_ERRORS,
@@ -136,12 +134,4 @@ def write_back(path: Path, text: str) -> None:
     half of one), keeping its permissions and a UTF-8 byte-order mark it had."""
     with path.open("rb") as fh:
         bom = fh.read(len(_BOM)) == _BOM
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write((_BOM if bom else b"") + text.encode("utf-8"))
-        shutil.copymode(path, tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    files.write_bytes(path, (_BOM if bom else b"") + text.encode("utf-8"))

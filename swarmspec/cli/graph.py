@@ -6,7 +6,7 @@ import argparse
 import sys
 from typing import Any
 
-from swarmspec import pipeline
+from swarmspec import files, pipeline
 from swarmspec.cli.common import EXIT_ERRORS, EXIT_OK, add_command, load
 from swarmspec.cli.output import Output, envelope
 
@@ -77,8 +77,7 @@ def run(args: argparse.Namespace, out: Output) -> int:
                       "graph": None if args.output else shown}
     if args.output:
         try:
-            with open(args.output, "w", encoding="utf-8") as fh:
-                fh.write(text)
+            files.write_text(args.output, text)
         except OSError as exc:
             return out.cannot_run(f"cannot write {args.output}: {exc.strerror}")
     elif out.text:

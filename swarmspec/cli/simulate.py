@@ -11,15 +11,18 @@ from pathlib import Path
 from swarmspec import locations, pipeline
 from swarmspec.cli.campaign import add_perturb_option, disturbance
 from swarmspec.cli.common import (
+    EXIT_CANNOT_RUN,
     SEED,
     add_command,
     add_dt,
     add_duration,
     add_format,
+    error,
     in_range,
     load,
     simulation_problem,
     synthesized,
+    unwritable,
 )
 from swarmspec.cli.output import Output, envelope
 from swarmspec.mission import Mission
@@ -113,9 +116,18 @@ def simulate_and_report(mission: Mission, strategy: Strategy, env: Environment, 
                         perturbation: Disturbance | None = None) -> int:
     """Simulate, print the monitor's table (or, as JSON, the run's summary); the monitor's
     exit code."""
-    with progress(duration) as bar:
-        sim = pipeline.simulate(mission, strategy, env, out, duration=duration, dt=dt,
-                                progress=bar, plot=plot, gif=gif, disturbance=perturbation)
+    try:
+        with progress(duration) as bar:
+            sim = pipeline.simulate(mission, strategy, env, out, duration=duration, dt=dt,
+                                    progress=bar, plot=plot, gif=gif, disturbance=perturbation)
+    except OSError as exc:  # a full disk: each file is whole, old or new (swarmspec.files)
+        message = (f"cannot write {exc.filename or out}: {exc.strerror or exc}; the run is "
+                   f"not complete in {out} (each file in it is whole: the new one or the one "
+                   "that was there); free some space or choose another --out")
+        if output is None:
+            error(message)
+            return EXIT_CANNOT_RUN
+        return output.cannot_run(message)
     if output is not None and output.json:
         output.result = {**sim.summary(), "out": str(out),
                          "figures": [str(p) for p in sim.figures]}
@@ -129,12 +141,27 @@ def simulate_and_report(mission: Mission, strategy: Strategy, env: Environment, 
     return exit_code(sim.report)
 
 
+def output_folders_problem(out: Path, explicit: bool) -> str | None:
+    """Why the run (in `out`, given with --out if `explicit`) or the module cache cannot be
+    written; asked before any work."""
+    return unwritable(out, "--out" if explicit else None, "--out DIR") \
+        or unwritable(locations.cache_dir(), None)
+
+
 @envelope("simulate")
 def run(args: argparse.Namespace, output: Output) -> int:
+    if args.out:
+        problem = output_folders_problem(Path(args.out), True)
+        if problem is not None:
+            return output.cannot_run(problem)
     checked = load(args.file, output)
     if isinstance(checked, int):
         return checked
     assert checked.mission is not None
+    if not args.out:
+        problem = output_folders_problem(default_out(checked.mission), False)
+        if problem is not None:
+            return output.cannot_run(problem)
     env = environment(args.inputs, args.seed, checked.mission, output)
     if isinstance(env, int):
         return env

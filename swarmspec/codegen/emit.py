@@ -15,6 +15,7 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
+from swarmspec import files
 from swarmspec.codegen import render as codegen
 from swarmspec.locations import build_dir
 from swarmspec.mission import Mission
@@ -99,17 +100,24 @@ class Artifact:
     module_name: str
 
 
+def render_text(mission: Mission, strategy: Strategy, *, module_name: str, fmt: str,
+                source_file: str) -> str:
+    """The controller module's text (or the JSON artifact's)."""
+    if fmt == "json":
+        return codegen.render_json(mission, strategy, source_file=source_file)
+    return codegen.render_module(mission, strategy, module_name=module_name,
+                                 source_file=source_file)
+
+
 def emit(mission: Mission, strategy: Strategy, *, module_name: str, fmt: str,
          source_file: str, out: Path) -> Artifact:
-    """Render the controller and write it to `out` (parent folders created)."""
-    if fmt == "json":
-        text = codegen.render_json(mission, strategy, source_file=source_file)
-    else:
-        text = codegen.render_module(mission, strategy, module_name=module_name,
-                                     source_file=source_file)
+    """Render the controller and write it to `out` (parent folders created), atomically:
+    `out` is never read, and a failed write leaves the previous file whole
+    (`swarmspec.files`)."""
+    text = render_text(mission, strategy, module_name=module_name, fmt=fmt,
+                       source_file=source_file)
     out.parent.mkdir(parents=True, exist_ok=True)
-    if not out.exists() or out.read_text("utf-8") != text:
-        out.write_text(text, encoding="utf-8")
+    files.write_text(out, text)
     return Artifact(out, text, module_name)
 
 
@@ -125,11 +133,30 @@ def toolchain_fingerprint() -> str:
 
 
 def cached_module(mission: Mission, strategy: Strategy, cache: Path) -> Path:
-    """The compiled module for this source text and this swarmspec, reused when built."""
+    """The compiled module for this source text and this swarmspec, reused when built.
+
+    The cache is content-addressed: beside `NAME.py` is `NAME.sha256`, the hash of the
+    module's bytes, written after it. The module is reused only when its bytes hash to that
+    (a file cut short by a full disk or a kill, or edited, does not), and built again
+    otherwise."""
     key = hashlib.sha256((mission.source_sha256 + toolchain_fingerprint()).encode()).hexdigest()
     name = f"{mission.name}_{key[:16]}"
     path = cache / f"{name}.py"
-    if not path.exists():
-        emit(mission, strategy, module_name=name, fmt="python", source_file=mission.file,
-             out=path)
+    stamp = cache / f"{name}.sha256"
+    if not intact(path, stamp):
+        artifact = emit(mission, strategy, module_name=name, fmt="python",
+                        source_file=mission.file, out=path)
+        files.write_text(stamp, hashlib.sha256(artifact.text.encode("utf-8")).hexdigest()
+                         + "\n")
     return path
+
+
+def intact(path: Path, stamp: Path) -> bool:
+    """Whether the regular file `path` holds the bytes whose hash the file `stamp` records."""
+    try:
+        if not (path.is_file() and stamp.is_file()) or stamp.stat().st_size > 100:
+            return False
+        recorded = stamp.read_text(encoding="ascii").strip()
+        return hashlib.sha256(path.read_bytes()).hexdigest() == recorded
+    except (OSError, UnicodeDecodeError):
+        return False

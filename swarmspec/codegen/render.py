@@ -22,7 +22,7 @@ import jinja2
 
 from swarmspec import __version__
 from swarmspec.controller.params import QP_SOLVERS
-from swarmspec.mission import Mission
+from swarmspec.mission import OBSTACLE, Mission
 from swarmspec.synthesis.strategy import ENTERED, NEW, NOT_ADMISSIBLE, Strategy
 
 HERE = Path(__file__).resolve().parent
@@ -200,27 +200,22 @@ def render_module(mission: Mission, strategy: Strategy, *, module_name: str,
     """The complete text of the controller module (deterministic)."""
     sources = [embedded_source(p) for p in EMBEDDED]
     t = tables(mission, strategy)
-    obstacles = tuple(sorted(mission.grid.obstacles))
+    literal_mission = mission_dict(mission)
+    # the module reads its obstacles from this region (Program.from_mission)
+    assert literal_mission["regions"][OBSTACLE] == [[c, r] for c, r
+                                                    in sorted(mission.grid.obstacles)]
     context = {
         "version": __version__,
         "module_name": module_name,
         "source_file": source_file,
         "source_comment": ascii(source_file)[1:-1],
-        "mission": mission,
         "mission_name": mission.name,
-        "mission_literal": mission_dict(mission),
+        "mission_literal": literal_mission,
         "source_lines": source_lines(mission),
         "sha256": mission.source_sha256,
         "imports": _import_block(sources),
         "embedded": [(p.path.relative_to(PACKAGE.parent).as_posix(), p.body) for p in sources],
-        "obstacles": obstacles,
-        "formation_names": mission.formation_names,
-        "formation_offsets": tuple(f.offsets for f in mission.formations),
-        "input_names": tuple(i.name for i in mission.inputs),
-        "input_domains": tuple(i.domain for i in mission.inputs),
         "tables": t,
-        "start_cells": tuple(mission.start.cells),
-        "start_formation": mission.formation_names.index(mission.start.formation),
         "nodes": len(t.outputs),
         "not_admissible": NOT_ADMISSIBLE,
         "entered": ENTERED,

@@ -9,15 +9,19 @@ Self-contained (standard library and numpy): embedded verbatim in every generate
 
 import itertools
 import math
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from enum import IntEnum
-from typing import Any
+from typing import Any, Self
 
 import numpy as np
 
 NOT_ADMISSIBLE = -1
 """Where the strategy leads for inputs that break a safety assumption."""
+
+OBSTACLE_REGION = "obstacle"
+"""The mission's built-in region holding every `#` cell of its map: the controller reads the
+workspace's obstacles from it."""
 
 ENTERED, NEW = 0, 1
 """What a choice tests: the inputs its node was entered with, or the new inputs."""
@@ -184,22 +188,26 @@ class Workspace:
         return (x0 + radius, y0 + radius, x1 - radius, y1 - radius)
 
 
+# -- references: a node (>= 0), NOT_ADMISSIBLE, or choice k written as -2 - k ------------
+# The encoding is data in every generated module's tables; these two functions are the only
+# code that writes and reads it.
 def choice_ref(index: int) -> int:
     """The reference to choice `index`: references below NOT_ADMISSIBLE are choices."""
     return NOT_ADMISSIBLE - 1 - index
 
 
-def choice_index(ref: int) -> int:
-    """The choice a reference below NOT_ADMISSIBLE points to (the inverse of choice_ref)."""
-    return NOT_ADMISSIBLE - 1 - ref
+def choice_index(ref: int) -> int | None:
+    """The choice `ref` stands for (the inverse of choice_ref), or None when it is a node or
+    NOT_ADMISSIBLE."""
+    return NOT_ADMISSIBLE - 1 - ref if ref < NOT_ADMISSIBLE else None
 
 
 def follow(choices: tuple[Choice, ...], ref: int, entered: Valuation | None,
            valuation: Valuation) -> int:
     """The node a reference leads to (or NOT_ADMISSIBLE), reading the inputs each choice
     on the way tests."""
-    while ref < NOT_ADMISSIBLE:
-        k, when, children = choices[choice_index(ref)]
+    while (index := choice_index(ref)) is not None:
+        k, when, children = choices[index]
         source = valuation if when == NEW or entered is None else entered
         ref = children[source[k]]
     return ref
@@ -214,12 +222,13 @@ def admissible(choices: tuple[Choice, ...], ref: int, entered: Valuation | None,
     def walk(ref: int, fixed: dict[int, int]) -> None:
         if ref == NOT_ADMISSIBLE:
             return
-        if ref > NOT_ADMISSIBLE:
+        index = choice_index(ref)
+        if index is None:  # a node: every input not fixed on the way may take any value
             free = [range(len(d)) if k not in fixed else (fixed[k],)
                     for k, d in enumerate(domains)]
             found.extend(itertools.product(*free))
             return
-        k, when, children = choices[choice_index(ref)]
+        k, when, children = choices[index]
         if when == ENTERED and entered is not None:
             walk(children[entered[k]], fixed)
             return
@@ -259,6 +268,24 @@ class Program:
     start_formation: int
     qp: Mapping[str, Any]
     """Keyword arguments of `QpParams`."""
+
+    @classmethod
+    def from_mission(cls, mission: Mapping[str, Any], *, outputs: tuple[tuple[int, int, int], ...],
+                     moves: tuple[int, ...], choices: tuple[Choice, ...],
+                     starts: tuple[tuple[int, int, int], ...]) -> Self:
+        """The program of a generated module: its `MISSION` dict (the controller contract's)
+        and the strategy tables, which number formations and inputs in MISSION's order."""
+        columns, rows, cell_size = mission["grid"]
+        formations, inputs, start = mission["formations"], mission["inputs"], mission["start"]
+        obstacles = frozenset(_cells(mission["regions"][OBSTACLE_REGION]))
+        names = tuple(formations)
+        return cls(name=mission["name"], workspace=Workspace(columns, rows, cell_size, obstacles),
+                   formation_names=names,
+                   formation_offsets=tuple(tuple(map(tuple, f)) for f in formations.values()),
+                   input_names=tuple(inputs), input_domains=tuple(map(tuple, inputs.values())),
+                   outputs=outputs, moves=moves, choices=choices, starts=starts,
+                   start_cells=_cells(start["cells"]),
+                   start_formation=names.index(start["formation"]), qp=mission["params"])
 
     def offsets(self, formation: str) -> np.ndarray:
         return np.asarray(self.formation_offsets[self.formation_names.index(formation)],
@@ -314,6 +341,11 @@ class Program:
         """(column, row, index into `valuations`, node) for every admissible start."""
         return tuple((c, r, v, node) for c, r, _ in self.starts
                      for v, node in _enumerate_nodes(self, (c, r)))
+
+
+def _cells(pairs: Iterable[Sequence[int]]) -> tuple[Cell, ...]:
+    """Cells from the [column, row] lists of a `MISSION` dict."""
+    return tuple((c, r) for c, r in pairs)
 
 
 def _enumerate_nodes(program: Program, cell: Cell) -> Iterator[tuple[int, int]]:

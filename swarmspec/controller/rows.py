@@ -19,6 +19,7 @@ params.py): embedded verbatim in every generated controller module, before qp.py
 
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import casadi as ca
 
@@ -28,15 +29,38 @@ Entry = ca.SX | float
 Terms = list[tuple[int, Entry]]
 
 
+@dataclass(frozen=True)
+class Decision:
+    """The QP's decision vector ``z = [u_1, ..., u_r, slacks]``: robot i's velocity in columns
+    2i and 2i + 1, then one column per slack of the formulation (`Form.slacks`, in order)."""
+
+    robots: int
+    slacks: tuple[str, ...]
+
+    @property
+    def velocities(self) -> slice:
+        return slice(0, 2 * self.robots)
+
+    @property
+    def slack(self) -> dict[str, int]:
+        """Slack name -> its column."""
+        return {name: 2 * self.robots + k for k, name in enumerate(self.slacks)}
+
+    def per_column(self, velocity: float, slack: dict[str, float]) -> list[float]:
+        """One value per column of z (a cost, a bound, the Hessian's diagonal): `velocity` for
+        every velocity entry, `slack[name]` for each slack."""
+        return [velocity] * (2 * self.robots) + [slack[name] for name in self.slacks]
+
+
 class Rows:
     """The constraint matrix A of the QP, built one row at a time; it owns the row counter.
 
     Every row is either ``A z <= upper`` (lower = -inf) or ``A z >= 0`` (upper = +inf), over
-    ``z = [u_1, ..., u_r, slack_1, ...]`` with the slacks of the formulation."""
+    the decision vector `z` (`Decision`)."""
 
-    def __init__(self, nu: int, slacks: Sequence[str]) -> None:
-        self.slack = {name: nu + k for k, name in enumerate(slacks)}
-        self.columns = nu + len(slacks)
+    def __init__(self, z: Decision) -> None:
+        self.slack = z.slack
+        self.columns = 2 * z.robots + len(z.slacks)
         self.entries: list[tuple[int, int, Entry]] = []
         self.lower: list[Entry] = []
         self.upper: list[Entry] = []

@@ -136,11 +136,11 @@ def _linear_sum_assignment() -> Callable[[np.ndarray], tuple[np.ndarray, np.ndar
                 loader.exec_module(module)
                 found = getattr(module, "linear_sum_assignment", None)
                 if callable(found):
-                    return found  # type: ignore[no-any-return]
+                    return found  # type: ignore[no-any-return]  # an extension attribute
                 break
     from scipy.optimize import linear_sum_assignment
 
-    return linear_sum_assignment  # type: ignore[no-any-return]
+    return linear_sum_assignment  # type: ignore[no-any-return]  # scipy has no stubs
 
 
 def inside(x: np.ndarray, box: Box | None) -> bool:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 from dataclasses import dataclass, field
+from functools import cached_property
 
 from swarmspec import formula as fm
 from swarmspec.diagnostics import Span
@@ -37,6 +38,11 @@ class Occurrence:
         s = self.span
         return s.line == line and s.column <= column <= s.end_column and s.end_line == line
 
+    @property
+    def symbol(self) -> tuple[str, str, str | None]:
+        """What the occurrence stands for: occurrences with the same symbol are one name."""
+        return self.name, self.kind, self.owner if self.kind == "value" else None
+
 
 @dataclass(frozen=True)
 class CellMark:
@@ -54,9 +60,25 @@ class Index:
     declared: dict[str, Occurrence] = field(default_factory=dict)
     """Name -> the declaration it refers to (names of the shared namespace)."""
 
+    # Looked up once per request, per name, in files with thousands of names (a 4,096-value
+    # input): a scan of every occurrence per look-up made rename quadratic.
+    @cached_property
+    def _by_line(self) -> dict[int, list[Occurrence]]:
+        lines: dict[int, list[Occurrence]] = {}
+        for o in self.occurrences:
+            lines.setdefault(o.span.line, []).append(o)
+        return lines
+
+    @cached_property
+    def _by_symbol(self) -> dict[tuple[str, str, str | None], list[Occurrence]]:
+        symbols: dict[tuple[str, str, str | None], list[Occurrence]] = {}
+        for o in self.occurrences:
+            symbols.setdefault(o.symbol, []).append(o)
+        return symbols
+
     def at(self, line: int, column: int) -> Occurrence | None:
         """The name under a 1-based position (its end counts: the cursor after a name)."""
-        return next((o for o in self.occurrences if o.contains(line, column)), None)
+        return next((o for o in self._by_line.get(line, ()) if o.contains(line, column)), None)
 
     def cell_at(self, line: int, column: int) -> CellMark | None:
         """The map glyph or cell reference under a 1-based position (found when asked: a
@@ -65,27 +87,34 @@ class Index:
                      < c.span.end_column), None)
 
     def same_symbol(self, a: Occurrence, b: Occurrence) -> bool:
-        return a.name == b.name and a.kind == b.kind and (a.kind != "value" or a.owner == b.owner)
+        return a.symbol == b.symbol
 
     def references(self, target: Occurrence, *, declarations: bool = True) -> list[Occurrence]:
         """Every occurrence of the symbol `target` is one of, in text order."""
-        return [o for o in self.occurrences
-                if self.same_symbol(o, target) and (declarations or not o.declaration)]
+        return [o for o in self._by_symbol.get(target.symbol, ())
+                if declarations or not o.declaration]
 
     def definition(self, target: Occurrence) -> Occurrence | None:
         if target.kind == "value":
-            return next((o for o in self.occurrences if o.declaration
-                         and self.same_symbol(o, target)), None)
+            return next((o for o in self._by_symbol.get(target.symbol, ()) if o.declaration),
+                        None)
         return self.declared.get(target.name)
 
     def names(self, *kinds: str) -> list[str]:
         """Declared names of these kinds, in declaration order."""
         return [name for name, o in self.declared.items() if o.kind in kinds]
 
+    @cached_property
+    def _values(self) -> dict[str, list[str]]:
+        values: dict[str, list[str]] = {}
+        for o in self.occurrences:
+            if o.kind == "value" and o.declaration and o.owner is not None:
+                values.setdefault(o.owner, []).append(o.name)
+        return values
+
     def values(self, input_name: str) -> list[str]:
         """The values of an enumerated input, in declaration order."""
-        return [o.name for o in self.occurrences
-                if o.kind == "value" and o.declaration and o.owner == input_name]
+        return list(self._values.get(input_name, ()))
 
 
 def build(tree: sx.File) -> Index:

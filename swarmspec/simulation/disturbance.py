@@ -25,6 +25,9 @@ from typing import Any
 
 import numpy as np
 
+from swarmspec.formula import Value
+from swarmspec.simulation.contract import SwarmController
+
 _RNG_TAG = 0x5EED
 """Mixed into the seed so the plant's noise is independent of the environment's choices."""
 
@@ -81,7 +84,7 @@ class Disturbance:
                 f"{fastest / 10:g} Hz, ...) or a smaller --dt")
         return int(round(steps))
 
-    def plant(self, controller: Any, dt: float, max_speed: float) -> Plant:
+    def plant(self, controller: SwarmController, dt: float, max_speed: float) -> Plant:
         self.check(dt)
         return Plant(self, controller, dt, max_speed)
 
@@ -89,7 +92,7 @@ class Disturbance:
 class Plant:
     """The disturbed loop around one controller: what it sees, when it runs, how robots move."""
 
-    def __init__(self, disturbance: Disturbance, controller: Any, dt: float,
+    def __init__(self, disturbance: Disturbance, controller: SwarmController, dt: float,
                  max_speed: float) -> None:
         self.disturbance = disturbance
         self.dt = dt
@@ -139,7 +142,7 @@ class _SampledController:
     `step` returns the command being held. Every other attribute is the controller's own.
     """
 
-    def __init__(self, controller: Any, plant: Plant) -> None:
+    def __init__(self, controller: SwarmController, plant: Plant) -> None:
         self._controller = controller
         self._plant = plant
         self._every = plant.disturbance.hold_steps(plant.dt)
@@ -163,7 +166,7 @@ class _SampledController:
             return False
         return bool(self._controller.at_target(self._positions(np.asarray(positions))))
 
-    def step(self, positions: object, inputs: Mapping[str, object]) -> np.ndarray:
+    def step(self, positions: object, inputs: Mapping[str, Value]) -> np.ndarray:
         if self._updating() or self._held is None:
             self._held = self._controller.step(self._positions(np.asarray(positions)), inputs)
             self._plant.command(self._held)

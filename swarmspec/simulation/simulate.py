@@ -15,19 +15,18 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
-from typing import Protocol
+from typing import Protocol, cast
 
 import numpy as np
 
 from swarmspec.formula import Value
 from swarmspec.mission import Mission
 from swarmspec.record import Letter, Run
+from swarmspec.simulation.contract import ControllerModule, Inputs
 from swarmspec.simulation.disturbance import Disturbance
 from swarmspec.simulation.scenario import ScenarioEnvironment as ScenarioEnvironment
 from swarmspec.simulation.scenario import ScenarioError as ScenarioError
 from swarmspec.simulation.scenario import load_scenario as load_scenario
-
-Inputs = dict[str, Value]
 
 
 class Environment(Protocol):
@@ -55,8 +54,8 @@ class RandomEnvironment:
         return dict(self._rng.choice(list(admissible)))
 
 
-def load_module(path: Path) -> ModuleType:
-    """Import a generated controller module from its file."""
+def import_file(path: Path) -> ModuleType:
+    """Import a Python file as a module (named after its path), with every name it has."""
     name = f"swarmspec_controller_{abs(hash(path.resolve()))}"
     spec = importlib.util.spec_from_file_location(name, path)
     if spec is None or spec.loader is None:
@@ -65,6 +64,12 @@ def load_module(path: Path) -> ModuleType:
     sys.modules[name] = module
     spec.loader.exec_module(module)
     return module
+
+
+def load_module(path: Path) -> ControllerModule:
+    """Import a generated controller module from its file."""
+    # the module imports nothing of swarmspec: its contract (`contract.py`) types it, here
+    return cast(ControllerModule, import_file(path))
 
 
 def propositions(mission: Mission, cell: tuple[int, int], formation: str,
@@ -81,7 +86,7 @@ def propositions(mission: Mission, cell: tuple[int, int], formation: str,
     return tuple(sorted(props))
 
 
-def simulate(module: ModuleType, mission: Mission, environment: Environment, *,
+def simulate(module: ControllerModule, mission: Mission, environment: Environment, *,
              duration: float, dt: float,
              progress: Callable[[float], None] | None = None,
              disturbance: Disturbance | None = None) -> Run:

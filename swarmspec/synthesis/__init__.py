@@ -19,34 +19,38 @@ import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
 from swarmspec.abstraction.dfts import Dfts
+from swarmspec.limits import EXPLICIT_LIMIT as EXPLICIT_LIMIT
+from swarmspec.limits import EXPLICIT_MAX as EXPLICIT_MAX
 from swarmspec.mission import ClauseKind, Mission
 from swarmspec.synthesis import bdd_game
 from swarmspec.synthesis.core import Start, explain, losing, start_states, start_text
 from swarmspec.synthesis.extract import Solved, extract
-from swarmspec.synthesis.fixpoint import Progress
-from swarmspec.synthesis.result import Explanation, GameTooLarge, InternalError, SynthesisResult
+from swarmspec.synthesis.fixpoint import Progress, Solution
+from swarmspec.synthesis.result import (
+    AbstractionStats,
+    Explanation,
+    GameStats,
+    GameTooLarge,
+    InternalError,
+    OmegaStats,
+    SynthesisResult,
+    TulipStats,
+)
 from swarmspec.synthesis.strategy import Strategy
 
 if TYPE_CHECKING:  # the QP feasibility stage (casadi) is imported where it runs
     from swarmspec.abstraction.feasibility import Abstraction
+    from swarmspec.synthesis.explicit import ExplicitSolution
 
-__all__ = ["BACKENDS", "EXPLICIT_LIMIT", "EXPLICIT_MAX", "Explanation", "GameTooLarge",
-           "InternalError", "Progress",
-           "SynthesisResult", "UnknownBackend", "check_backend", "synthesize"]
+__all__ = ["BACKENDS", "EXPLICIT_LIMIT", "EXPLICIT_MAX", "AbstractionStats", "Explanation",
+           "GameStats", "GameTooLarge", "InternalError", "OmegaStats", "Progress",
+           "SynthesisResult", "TulipStats", "UnknownBackend", "check_backend", "synthesize"]
 
-EXPLICIT_LIMIT = 2_000
-"""The bdd back end cross-checks against the explicit game when DFTS states x input
-valuations^2 (the explicit game's size) is at most this; above, the BDD path alone decides."""
-
-
-EXPLICIT_MAX = 20_000_000
-"""`--backend explicit` refuses games larger than this (states x valuations^2): it would need
-gigabytes (the explicit game stores several integers per triple)."""
 
 
 def explicit_size(mission: Mission, dfts: Dfts) -> int:
@@ -68,6 +72,13 @@ class Stopwatch:
         self._t = now
 
 
+class Results(Protocol):
+    """Makes a run's result from its verdict and its strategy or explanation."""
+
+    def __call__(self, ok: bool, strategy: Strategy | None = None,
+                 why: Explanation | None = None) -> SynthesisResult: ...
+
+
 class SymbolicEngine:
     """The BDD game (DFTS relation built once) solved for any subset of the guarantees."""
 
@@ -76,7 +87,7 @@ class SymbolicEngine:
         self.mission, self.dfts, self.space, self.compiler = mission, dfts, space, compiler
         self.rel, self.valid = bdd_game.dfts_relation(space, dfts)
         self.progress = progress
-        self._solved: dict[tuple[int, ...], Any] = {}
+        self._solved: dict[tuple[int, ...], Solution] = {}
 
     def game(self, chosen: Sequence[int] | None = None,
              assumptions: Sequence[int] | None = None) -> bdd_game.Game:
@@ -84,7 +95,7 @@ class SymbolicEngine:
         return bdd_game.Game(self.mission, self.dfts, self.space, self.rel,
                              self.valid & clauses.input_types, clauses)
 
-    def solve(self, chosen: Sequence[int] | None = None) -> Any:
+    def solve(self, chosen: Sequence[int] | None = None) -> Solution:
         from swarmspec.synthesis import fixpoint
 
         key = tuple(range(len(self.mission.guarantees)) if chosen is None else chosen)
@@ -102,7 +113,7 @@ class ExplicitEngine:
         self.mission, self.space = mission, space
         self.game = ExplicitGame(mission, dfts)
 
-    def solve(self, chosen: Sequence[int] | None = None) -> Any:
+    def solve(self, chosen: Sequence[int] | None = None) -> ExplicitSolution:
         from swarmspec.synthesis.explicit import ExplicitSolution
 
         chosen = list(range(len(self.mission.guarantees)) if chosen is None else chosen)
@@ -112,7 +123,7 @@ class ExplicitEngine:
         return ExplicitSolution(self.game, z, per_goal, self.space)
 
 
-def _cross_check(engine: SymbolicEngine, solved: Any, explicit: ExplicitEngine) -> None:
+def _cross_check(engine: SymbolicEngine, solved: Solution, explicit: ExplicitEngine) -> None:
     """The explicit winning set must equal the BDD one on the states that exist."""
     from swarmspec.synthesis.bdd_game import F, X, Y, bitmap_bdd
 
@@ -136,39 +147,40 @@ def _game(mission: Mission, abstraction: Abstraction, backend: str, cross_check:
     """The bdd and explicit back ends: solve, explain or extract the strategy."""
     clock = Stopwatch(abstraction.timings)
     d = abstraction.dfts
-    details: dict[str, Any] = {"pruned_moves": len(abstraction.pruned.edges),
-                               "feasibility_simulations": abstraction.pruned.simulations,
-                               "explicit_size": explicit_size(mission, d)}
+    size = explicit_size(mission, d)
 
-    def result(ok: bool, strategy: Strategy | None = None,
-               why: Explanation | None = None) -> SynthesisResult:
-        return SynthesisResult(ok, strategy, d.num_states, d.num_edges, clock.timings, why,
-                               backend, details)
+    def results(stats: GameStats) -> Results:
+        def result(ok: bool, strategy: Strategy | None = None,
+                   why: Explanation | None = None) -> SynthesisResult:
+            return SynthesisResult(ok, strategy, d.num_states, d.num_edges, clock.timings, why,
+                                   backend, stats)
+        return result
 
     space = bdd_game.Space(mission)
     compiler = bdd_game.Compiler(space)
     clauses = bdd_game.formulas(space, None, compiler)
     starts, missing = start_states(mission, d, clauses)
     if missing:
-        return result(False, why=Explanation("start-missing", missing))
+        return results(GameStats(size))(False, why=Explanation("start-missing", missing))
     engine: SymbolicEngine | ExplicitEngine
+    solved: Solved
     if backend == "bdd":
         _stage(progress, "bdd game")
         engine = SymbolicEngine(mission, d, space, compiler, progress)
-        details["bdd_nodes_dfts"] = len(engine.rel)
+        nodes = len(engine.rel)
         clock.lap("bdd game")
-        solved = engine.solve()
-        details["fixpoint_rounds"] = solved.rounds
-        details["layers"] = [len(layers.ys) for layers in solved.per_goal]
+        solution = engine.solve()
+        layers = tuple(len(goal.ys) for goal in solution.per_goal)
         clock.lap("fixpoint")
-        details["cross_check"] = _maybe_cross_check(engine, solved, cross_check, progress,
-                                                    details["explicit_size"])
-        if details["cross_check"] == "agreed":
+        checked = _maybe_cross_check(engine, solution, cross_check, progress, size)
+        if checked == "agreed":
             clock.lap("cross-check")
+        stats = GameStats(size, nodes, solution.rounds, layers, checked)
+        solved = solution
     else:
-        if details["explicit_size"] > EXPLICIT_MAX:
+        if size > EXPLICIT_MAX:
             raise GameTooLarge(
-                f"the explicit game would have {details['explicit_size']:,} states x "
+                f"the explicit game would have {size:,} states x "
                 f"valuations^2, more than {EXPLICIT_MAX:,}: use the default back end, which "
                 "keeps the inputs symbolic")
         _stage(progress, "explicit game")
@@ -176,7 +188,8 @@ def _game(mission: Mission, abstraction: Abstraction, backend: str, cross_check:
         clock.lap("explicit game")
         solved = engine.solve()
         clock.lap("explicit layers")
-    return _decide(mission, d, clauses, starts, engine, solved, clock, result, progress)
+        stats = GameStats(size)
+    return _decide(mission, d, clauses, starts, engine, solved, clock, results(stats), progress)
 
 
 def _stage(progress: Progress | None, stage: str) -> None:
@@ -184,7 +197,7 @@ def _stage(progress: Progress | None, stage: str) -> None:
         progress(stage, "")
 
 
-def _maybe_cross_check(engine: SymbolicEngine, solved: Any, wanted: bool,
+def _maybe_cross_check(engine: SymbolicEngine, solved: Solution, wanted: bool,
                        progress: Progress | None, size: int) -> str:
     if not wanted:
         return "off"
@@ -198,7 +211,7 @@ def _maybe_cross_check(engine: SymbolicEngine, solved: Any, wanted: bool,
 
 def _decide(mission: Mission, d: Dfts, clauses: bdd_game.Formulas, starts: list[Start],
             engine: SymbolicEngine | ExplicitEngine, solved: Solved, clock: Stopwatch,
-            result: Callable[..., SynthesisResult], progress: Progress | None
+            result: Results, progress: Progress | None
             ) -> SynthesisResult:
     """Explain a lost start, check the initial guarantees, or extract the strategy."""
     space = clauses.space

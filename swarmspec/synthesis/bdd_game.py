@@ -29,13 +29,14 @@ from __future__ import annotations
 import sys
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import NotRequired, TypedDict, cast
 
 import numpy as np
 
 from swarmspec import formula as fm
 from swarmspec.abstraction.dfts import DIRECTIONS, Dfts, region_table
 from swarmspec.mission import ClauseKind, Mission
+from swarmspec.synthesis.bdd import Cudd, Manager, Node
 
 X, Y, F = "_x", "_y", "_f"
 CACHE_SLOTS = 1 << 14
@@ -47,25 +48,36 @@ def input_var(k: int) -> str:
     return f"_i{k}"
 
 
-def cudd() -> Any:
+def cudd() -> Cudd:
     """The `dd.cudd` module. `dd` imports networkx for an optional graph export only; it
     is kept from doing so (about 0.1-0.3 s of every `check`) unless networkx is already
     loaded, and any later `import networkx` works as usual."""
     if "dd.cudd" in sys.modules:
-        return sys.modules["dd.cudd"]
+        # dd.cudd is compiled and unannotated: the module is typed here, once (`bdd.py`)
+        return cast(Cudd, sys.modules["dd.cudd"])
     block = "networkx" not in sys.modules
     if block:
-        sys.modules["networkx"] = None  # type: ignore[assignment]
+        sys.modules["networkx"] = None  # type: ignore[assignment]  # None blocks the import
     try:
         import dd.cudd
     finally:
         if block:
             del sys.modules["networkx"]
-    return dd.cudd
+    return cast(Cudd, dd.cudd)
 
 
 def _width(top: int) -> int:
     return max(1, top.bit_length())
+
+
+class VarInfo(TypedDict):
+    """A declared variable: a bool, or an unsigned integer 0..top with its bits."""
+
+    type: str
+    """'bool' or 'int'."""
+    dom: NotRequired[tuple[int, int]]
+    bitnames: NotRequired[list[str]]
+    """Least significant first (omega's names)."""
 
 
 class Space:
@@ -77,9 +89,9 @@ class Space:
 
     def __init__(self, mission: Mission) -> None:
         self.mission = mission
-        self.bdd = cudd().BDD(initial_cache_size=CACHE_SLOTS)
+        self.bdd: Manager = cudd().BDD(initial_cache_size=CACHE_SLOTS)
         self.bdd.configure(reordering=False)
-        self.vars: dict[str, dict[str, Any]] = {}
+        self.vars: dict[str, VarInfo] = {}
         self._states: dict[tuple[int, int, int, bool], dict[str, bool]] = {}
         grid = mission.grid
         self.inputs = [input_var(k) for k in range(len(mission.inputs))]
@@ -92,7 +104,8 @@ class Space:
         ys = self._declare(Y, grid.rows - 1)
         order = inputs + order + _interleave_cells(xs, ys)
         self.bdd.declare(*order)
-        self.true, self.false = self.bdd.true, self.bdd.false
+        self.true: Node = self.bdd.true
+        self.false: Node = self.bdd.false
 
     def _declare(self, name: str, top: int | None) -> list[str]:
         """Declare `name` and `name'` (bool if `top` is None, else 0..top); their bits in
@@ -150,7 +163,7 @@ def _interleave_cells(xs: list[str], ys: list[str]) -> list[str]:
     return order
 
 
-def bitmap_bdd(space: Space, table: np.ndarray, variables: Sequence[str]) -> Any:
+def bitmap_bdd(space: Space, table: np.ndarray, variables: Sequence[str]) -> Node:
     """The BDD of a boolean table indexed by the values of unsigned-int/bool `variables`.
 
     `table[v0, v1, ...]` is the value for `variables[0] = v0`, ...; values
@@ -171,11 +184,11 @@ def bitmap_bdd(space: Space, table: np.ndarray, variables: Sequence[str]) -> Any
         index |= ((grids[pos] >> w) & 1).astype(np.int64) << (n - 1 - k)
     full = np.zeros(1 << n, dtype=np.int64)
     full[index.ravel()] = table.ravel().astype(np.int64)
-    nodes: list[Any] = [bdd.false, bdd.true]
+    nodes: list[Node] = [bdd.false, bdd.true]
     ids = full
     ite = bdd.ite
     for k in range(n - 1, -1, -1):
-        var = bdd.var(bits[k][0])
+        bit = bdd.var(bits[k][0])
         pairs = ids.reshape(-1, 2)
         key = pairs[:, 0] * (len(nodes) + 1) + pairs[:, 1]
         _, first, inverse = np.unique(key, return_index=True, return_inverse=True)
@@ -184,7 +197,7 @@ def bitmap_bdd(space: Space, table: np.ndarray, variables: Sequence[str]) -> Any
             if a == b:
                 made.append(a)
             else:
-                nodes.append(ite(var, nodes[b], nodes[a]))
+                nodes.append(ite(bit, nodes[b], nodes[a]))
                 made.append(len(nodes) - 1)
         ids = np.asarray(made, dtype=np.int64)[inverse.ravel()]
     return nodes[int(ids[0])]
@@ -192,7 +205,7 @@ def bitmap_bdd(space: Space, table: np.ndarray, variables: Sequence[str]) -> Any
 
 # ---------------------------------------------------- small relations, from bits
 
-def eq_const(space: Space, var: str, value: int) -> Any:
+def eq_const(space: Space, var: str, value: int) -> Node:
     """`var = value` for an unsigned integer variable."""
     bits = space.bits(var)
     if value < 0 or value >> len(bits):
@@ -200,7 +213,7 @@ def eq_const(space: Space, var: str, value: int) -> Any:
     return space.bdd.cube({b: bool((value >> w) & 1) for w, b in enumerate(bits)})
 
 
-def in_range(space: Space, var: str, top: int) -> Any:
+def in_range(space: Space, var: str, top: int) -> Node:
     """`var \\in 0..top`."""
     u = space.false
     for k in range(top + 1):
@@ -208,7 +221,7 @@ def in_range(space: Space, var: str, top: int) -> Any:
     return u
 
 
-def eq_vars(space: Space, a: str, b: str) -> Any:
+def eq_vars(space: Space, a: str, b: str) -> Node:
     """`a = b` bit by bit (same width)."""
     u = space.true
     for x, y in zip(space.bits(a), space.bits(b), strict=True):
@@ -216,7 +229,7 @@ def eq_vars(space: Space, a: str, b: str) -> Any:
     return u
 
 
-def plus_one(space: Space, a: str, b: str) -> Any:
+def plus_one(space: Space, a: str, b: str) -> Node:
     """`b = a + 1` (no wrap-around): the lowest k bits of a are 1 and of b are 0,
     bit k is 0 in a and 1 in b, higher bits equal."""
     bdd = space.bdd
@@ -238,12 +251,12 @@ class Compiler:
     def __init__(self, space: Space):
         self.space = space
         self.mission = space.mission
-        self._regions: dict[tuple[str, bool], Any] = {}
+        self._regions: dict[tuple[str, bool], Node] = {}
         self._inputs = {inp.name: k for k, inp in enumerate(self.mission.inputs)}
-        self.algebra = fm.bitwise(lambda v: space.true if v else space.false,
-                                  lambda a, b: a.equiv(b))
+        self.algebra: fm.Algebra[Node] = fm.bitwise(lambda v: space.true if v else space.false,
+                                                    lambda a, b: a.equiv(b))
 
-    def region(self, name: str, primed: bool) -> Any:
+    def region(self, name: str, primed: bool) -> Node:
         key = (name, primed)
         if key not in self._regions:
             table = region_table(self.mission, name)
@@ -251,17 +264,17 @@ class Compiler:
             self._regions[key] = bitmap_bdd(self.space, table, [X + p, Y + p])
         return self._regions[key]
 
-    def compile(self, f: fm.Formula, primed: bool = False) -> Any:
+    def compile(self, f: fm.Formula, primed: bool = False) -> Node:
         """The BDD of a state or safety formula (primed atoms under `next`)."""
         return fm.fold(f, self.atom, self.algebra, primed)
 
-    def clauses(self, clauses: Iterable[fm.Formula]) -> Any:
+    def clauses(self, clauses: Iterable[fm.Formula]) -> Node:
         u = self.space.true
         for body in clauses:
             u &= self.compile(body)
         return u
 
-    def atom(self, f: fm.Atom | fm.Compare, primed: bool) -> Any:
+    def atom(self, f: fm.Atom | fm.Compare, primed: bool) -> Node:
         p = "'" if primed else ""
         if isinstance(f, fm.Compare):
             k = self._inputs[f.name]
@@ -277,13 +290,13 @@ class Compiler:
         raise ValueError(f"unresolved atom '{f.name}'")
 
 
-def dfts_relation(space: Space, dfts: Dfts) -> tuple[Any, Any]:
+def dfts_relation(space: Space, dfts: Dfts) -> tuple[Node, Node]:
     """(transition relation, set of existing states) of the DFTS as BDDs."""
     rel, valid = space.false, space.false
     same_cell = eq_vars(space, X, X + "'") & eq_vars(space, Y, Y + "'")
     shifts = []
 
-    def term(v: str, d: int) -> Any:
+    def term(v: str, d: int) -> Node:
         if d == 0:
             return eq_vars(space, v, v + "'")
         return plus_one(space, v, v + "'") if d > 0 else plus_one(space, v + "'", v)
@@ -313,16 +326,16 @@ class Formulas:
 
     space: Space
     compiler: Compiler
-    env_safety: Any
+    env_safety: Node
     """Safety assumptions and the next inputs' types: over (state, inputs, next inputs)."""
-    sys_safety: Any
+    sys_safety: Node
     """The chosen safety guarantees: over (state, inputs, next state, next inputs)."""
-    sys_goals: list[Any]
+    sys_goals: list[Node]
     """One BDD per chosen liveness guarantee (`true` if there is none)."""
-    env_goals: list[Any]
-    init_inputs: Any
+    env_goals: list[Node]
+    init_inputs: Node
     """Initial inputs: the declared values and the initial assumptions (over the state too)."""
-    input_types: Any
+    input_types: Node
     """Current inputs within their domains."""
     chosen: list[int] = field(default_factory=list)
     """Indices into mission.guarantees of the guarantees in the game."""
@@ -370,13 +383,13 @@ class Game:
     mission: Mission
     dfts: Dfts
     space: Space
-    dfts_rel: Any
-    valid: Any
+    dfts_rel: Node
+    valid: Node
     """Existing states with inputs in their domains."""
     clauses: Formulas
 
     @property
-    def bdd(self) -> Any:
+    def bdd(self) -> Manager:
         return self.space.bdd
 
 
@@ -389,7 +402,7 @@ def build(mission: Mission, dfts: Dfts, guarantees: Sequence[int] | None = None,
     return Game(mission, dfts, space, rel, valid & clauses.input_types, clauses)
 
 
-def holds(space: Space, u: Any, values: dict[str, int | bool]) -> bool:
+def holds(space: Space, u: Node, values: dict[str, int | bool]) -> bool:
     """Whether the BDD `u` is true at a full assignment of the variables in its support."""
     r = space.bdd.let(space.assignment(values), u)
     return bool(r == space.bdd.true)

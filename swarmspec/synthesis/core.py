@@ -11,12 +11,13 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any
 
 from swarmspec.abstraction.dfts import Dfts
 from swarmspec.abstraction.explain import why_missing
 from swarmspec.controller.program import StateKey
+from swarmspec.formula import Value
 from swarmspec.mission import Cell, ClauseKind, Mission
+from swarmspec.synthesis.bdd import Node
 from swarmspec.synthesis.bdd_game import F, Formulas, Space, X, Y
 from swarmspec.synthesis.extract import Solved
 from swarmspec.synthesis.result import Explanation
@@ -32,7 +33,7 @@ class Start:
 
     cell: Cell
     state: StateKey
-    inputs: Any
+    inputs: Node
 
 
 def start_states(mission: Mission, dfts: Dfts, clauses: Formulas
@@ -53,7 +54,7 @@ def start_states(mission: Mission, dfts: Dfts, clauses: Formulas
     return out, None
 
 
-def first_valuation(space: Space, u: Any) -> tuple[Any, ...]:
+def first_valuation(space: Space, u: Node) -> tuple[Value, ...]:
     """The first input valuation (in the order of the domains' product) in `u` (not false)."""
     bdd = space.bdd
     values = []
@@ -67,13 +68,13 @@ def first_valuation(space: Space, u: Any) -> tuple[Any, ...]:
     return tuple(values)
 
 
-def count(space: Space, u: Any) -> int:
+def count(space: Space, u: Node) -> int:
     """How many input valuations `u` holds."""
     bits = space.all_bits(space.inputs)
     return int(space.bdd.count(u, nvars=len(bits))) if bits else int(u == space.bdd.true)
 
 
-def losing(starts: Sequence[Start], solved: Solved) -> list[tuple[Start, Any]]:
+def losing(starts: Sequence[Start], solved: Solved) -> list[tuple[Start, Node]]:
     """(start, its losing initial inputs) for every start with some."""
     out = []
     for start in starts:
@@ -83,14 +84,14 @@ def losing(starts: Sequence[Start], solved: Solved) -> list[tuple[Start, Any]]:
     return out
 
 
-def _valuation_text(mission: Mission, values: tuple[Any, ...]) -> str:
+def _valuation_text(mission: Mission, values: tuple[Value, ...]) -> str:
     parts = []
     for inp, val in zip(mission.inputs, values, strict=True):
         parts.append(f"{inp.name} = {str(val).lower() if isinstance(val, bool) else val}")
     return ", ".join(parts) or "no inputs"
 
 
-def start_text(mission: Mission, space: Space, start: Start, inputs: Any) -> str:
+def start_text(mission: Mission, space: Space, start: Start, inputs: Node) -> str:
     text = f"start ({start.cell[0]},{start.cell[1]}) {mission.start.formation}"
     if mission.inputs:
         text += f" with {_valuation_text(mission, first_valuation(space, inputs))}"
@@ -104,7 +105,7 @@ def explain(mission: Mission, space: Space, starts: Sequence[Start], solve: Verd
     safety = [i for i in all_g if mission.guarantees[i].kind is ClauseKind.SAFETY]
     liveness = [i for i in all_g if mission.guarantees[i].kind is ClauseKind.LIVENESS]
 
-    def lost(chosen: Sequence[int]) -> list[tuple[Start, Any]]:
+    def lost(chosen: Sequence[int]) -> list[tuple[Start, Node]]:
         return losing(starts, solve(chosen))
 
     losing_safety = lost(safety)

@@ -25,10 +25,10 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
 
 from swarmspec.controller.program import StateKey, Valuation
 from swarmspec.limits import PLAY_LIMIT
+from swarmspec.synthesis.bdd import Node
 from swarmspec.synthesis.bdd_game import F, Game, Space, X, Y, cudd, input_var
 from swarmspec.synthesis.extract import successors
 from swarmspec.synthesis.fixpoint import Layers, Operators, Progress, solve
@@ -47,15 +47,15 @@ class Position:
 class _Rank:
     """One narrowing of Z: z before it, the goal that narrowed it and its final Y layer."""
 
-    z: Any
+    z: Node
     goal: int
-    y: Any
-    seed: Any
-    xs: list[list[Any]] | None = None
+    y: Node
+    seed: Node
+    xs: list[list[Node]] | None = None
     """Per liveness assumption, the iterates of nu X at the final Y (computed on demand)."""
 
 
-def pick(space: Space, u: Any, prefer: Valuation | None = None) -> Valuation:
+def pick(space: Space, u: Node, prefer: Valuation | None = None) -> Valuation:
     """A valuation in `u` (a BDD over the current input bits, not false): `prefer` if it is
     in `u`, else the first one in the order of the domains' product."""
     bdd = space.bdd
@@ -91,14 +91,14 @@ class CounterStrategy:
         self.z = self.solution.z
         self._to_current = {b + "'": b for b in self.space.all_bits(self.space.inputs)}
 
-    def _narrowed(self, z: Any, goal: int, layers: Layers) -> None:
+    def _narrowed(self, z: Node, goal: int, layers: Layers) -> None:
         self._ranks.append(_Rank(z, goal, layers.final, layers.seed))
 
     def bits(self, pos: Position) -> dict[str, bool]:
         f, c, r = pos.state
         return {**self.space.state_bits(f, c, r), **valuation_bits(self.space, pos.inputs)}
 
-    def _holds(self, u: Any, bits: dict[str, bool]) -> bool:
+    def _holds(self, u: Node, bits: dict[str, bool]) -> bool:
         return bool(self.bdd.let(bits, u) == self.bdd.true)
 
     def rank(self, pos: Position) -> int | None:
@@ -116,12 +116,12 @@ class CounterStrategy:
             raise InternalError(f"position {pos} is winning for the swarm")
         return self._ranks[s].goal
 
-    def losing_inputs(self, state: StateKey) -> Any:
+    def losing_inputs(self, state: StateKey) -> Node:
         """The initial inputs with which the swarm loses at a start state."""
         init = self.bdd.let(self.space.state_bits(*state), self.game.clauses.init_inputs)
         return init & ~self.solution.winning(state)
 
-    def _iterates(self, rank: _Rank) -> list[list[Any]]:
+    def _iterates(self, rank: _Rank) -> list[list[Node]]:
         if rank.xs is None:
             ops = self.ops
             unless = rank.seed | ops.cpre(rank.y)
@@ -134,7 +134,7 @@ class CounterStrategy:
                 rank.xs.append(its)
         return rank.xs
 
-    def target(self, pos: Position, memory: int) -> tuple[Any, int]:
+    def target(self, pos: Position, memory: int) -> tuple[Node, int]:
         """The positions the environment forces the next one into, and its new memory."""
         s = self.rank(pos)
         if s is None:
@@ -154,7 +154,7 @@ class CounterStrategy:
             raise InternalError(f"position {pos} is outside the environment's attractor")
         return ~its[r - 1], i
 
-    def choices(self, pos: Position, target: Any) -> Any:
+    def choices(self, pos: Position, target: Node) -> Node:
         """The next inputs (as current input bits) the safety assumptions allow at `pos` with
         which every move the swarm may make lands in `target`."""
         bits = self.bits(pos)
@@ -230,9 +230,9 @@ class Toward:
 
     def __init__(self, counter: CounterStrategy) -> None:
         self.counter = counter
-        self._layers: dict[tuple[int, bool], list[Any]] = {}
+        self._layers: dict[tuple[int, bool], list[Node]] = {}
 
-    def _distances(self, goal: int, cells: bool) -> list[Any]:
+    def _distances(self, goal: int, cells: bool) -> list[Node]:
         """Backward BFS layers over the DFTS (inputs and safety ignored) from the goal's
         states, or, with `cells`, from every existing state in a cell of the goal."""
         key = (goal, cells)

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import itertools
 from collections.abc import Callable, Sequence
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -21,6 +21,10 @@ from swarmspec.abstraction import dfts as dfts_mod
 from swarmspec.abstraction.dfts import DIRECTIONS, Dfts
 from swarmspec.controller.program import State
 from swarmspec.mission import Cell, Clause, ClauseKind, Mission
+
+if TYPE_CHECKING:  # the BDD side is imported where an explicit solution is read as BDDs
+    from swarmspec.synthesis.bdd import Node
+    from swarmspec.synthesis.bdd_game import Space
 
 INF = np.iinfo(np.int32).max
 """Rank of a position outside an attractor."""
@@ -254,24 +258,24 @@ class ExplicitSolution:
     strategy extraction and the start checks read from either engine."""
 
     def __init__(self, eg: ExplicitGame, z: np.ndarray,
-                 per_goal: list[tuple[np.ndarray, np.ndarray]], space: Any) -> None:
+                 per_goal: list[tuple[np.ndarray, np.ndarray]], space: Space) -> None:
         from swarmspec.synthesis.bdd_game import bitmap_bdd
 
         self.eg, self.z, self.per_goal, self.space = eg, z, per_goal, space
         self.shape = tuple(len(i.domain) for i in eg.mission.inputs)
         self._bitmap = bitmap_bdd
 
-    def _inputs(self, mask: np.ndarray) -> Any:
+    def _inputs(self, mask: np.ndarray) -> Node:
         return self._bitmap(self.space, mask.reshape(self.shape), self.space.inputs)
 
     def _rows(self, state: tuple[int, int, int]) -> slice:
         s = int(self.eg.index[state])
         return slice(s * self.eg.V, (s + 1) * self.eg.V)
 
-    def winning(self, state: tuple[int, int, int]) -> Any:
+    def winning(self, state: tuple[int, int, int]) -> Node:
         return self._inputs(self.z[self._rows(state)])
 
-    def ranks(self, goal: int, state: tuple[int, int, int]) -> list[tuple[int, int, Any]]:
+    def ranks(self, goal: int, state: tuple[int, int, int]) -> list[tuple[int, int, Node]]:
         rank, xmask = self.per_goal[goal]
         rows = self._rows(state)
         r, m = rank[rows], xmask[rows]

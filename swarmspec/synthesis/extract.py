@@ -28,11 +28,12 @@ from __future__ import annotations
 from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any, Protocol, TypeVar
+from typing import Protocol, TypeVar, cast
 
 from swarmspec.abstraction.dfts import DIRECTIONS, Dfts
 from swarmspec.controller.program import StateKey, choice_ref
 from swarmspec.mission import Cell, Mission
+from swarmspec.synthesis.bdd import Node
 from swarmspec.synthesis.bdd_game import Formulas
 from swarmspec.synthesis.result import InternalError
 from swarmspec.synthesis.strategy import ENTERED, NEW, NOT_ADMISSIBLE, Strategy
@@ -46,10 +47,10 @@ NodeKey = tuple[StateKey, int]
 class Solved(Protocol):
     """What extraction reads from a solved game (explicit or symbolic)."""
 
-    def winning(self, state: StateKey) -> Any:
+    def winning(self, state: StateKey) -> Node:
         """The current inputs with which `state` is winning (a BDD over input bits)."""
 
-    def ranks(self, goal: int, state: StateKey) -> list[tuple[int, int, Any]]:
+    def ranks(self, goal: int, state: StateKey) -> list[tuple[int, int, Node]]:
         """(rank, X mask, current inputs) classes of `state` in the layers of `goal`."""
 
 
@@ -77,7 +78,8 @@ class Cofactors:
         self.current_bits = current
         self.to_next = {b: b + "'" for b in current}
         self.to_current = {b + "'": b for b in current}
-        self._memo: dict[tuple[object, ...], Any] = {}
+        self._memo: dict[tuple[object, ...], object] = {}
+        """Cofactors and rank classes by kind and state (`_cached` keeps each key's type)."""
 
     def state_bits(self, state: StateKey, primed: bool = False) -> dict[str, bool]:
         return self.space.state_bits(*state, primed)
@@ -85,48 +87,47 @@ class Cofactors:
     def _cached(self, key: tuple[object, ...], make: Callable[[], T]) -> T:
         if key not in self._memo:
             self._memo[key] = make()
-        value: T = self._memo[key]
-        return value
+        return cast(T, self._memo[key])
 
-    def next_inputs(self, u: Any) -> Any:
+    def next_inputs(self, u: Node) -> Node:
         return self.bdd.let(self.to_next, u) if self.to_next else u
 
-    def winning(self, state: StateKey) -> Any:
+    def winning(self, state: StateKey) -> Node:
         return self._cached(("w", state), lambda: self.solved.winning(state))
 
-    def winning_next(self, state: StateKey) -> Any:
+    def winning_next(self, state: StateKey) -> Node:
         return self._cached(("w'", state), lambda: self.next_inputs(self.winning(state)))
 
-    def ranks(self, goal: int, state: StateKey) -> list[tuple[int, int, Any]]:
+    def ranks(self, goal: int, state: StateKey) -> list[tuple[int, int, Node]]:
         return self._cached(("r", goal, state), lambda: self.solved.ranks(goal, state))
 
-    def ranks_next(self, goal: int, state: StateKey) -> list[tuple[int, int, Any]]:
+    def ranks_next(self, goal: int, state: StateKey) -> list[tuple[int, int, Node]]:
         return self._cached(("r'", goal, state), lambda: [
             (r, m, self.next_inputs(u)) for r, m, u in self.ranks(goal, state)])
 
-    def goal(self, goal: int, state: StateKey) -> Any:
+    def goal(self, goal: int, state: StateKey) -> Node:
         return self._cached(("g", goal, state), lambda: self.bdd.let(
             self.state_bits(state), self.clauses.sys_goals[goal]))
 
-    def goal_next(self, goal: int, state: StateKey) -> Any:
+    def goal_next(self, goal: int, state: StateKey) -> Node:
         return self._cached(("g'", goal, state), lambda: self.next_inputs(self.goal(goal, state)))
 
-    def admissible(self, state: StateKey) -> Any:
+    def admissible(self, state: StateKey) -> Node:
         """(inputs, next inputs) the safety assumptions allow at `state`."""
         return self._cached(("a", state), lambda: self.bdd.let(
             self.state_bits(state), self.clauses.env_safety))
 
-    def allowed(self, state: StateKey, nxt: StateKey) -> Any:
+    def allowed(self, state: StateKey, nxt: StateKey) -> Node:
         """(inputs, next inputs) with which the safety guarantees allow the move."""
         if self.clauses.sys_safety == self.bdd.true:
             return self.bdd.true
         return self._cached(("s", state, nxt), lambda: self.bdd.let(
             {**self.state_bits(state), **self.state_bits(nxt, True)}, self.clauses.sys_safety))
 
-    def initial(self, state: StateKey) -> Any:
+    def initial(self, state: StateKey) -> Node:
         return self.bdd.let(self.state_bits(state), self.clauses.init_inputs)
 
-    def entered(self, region: Any, entered: Any) -> Any:
+    def entered(self, region: Node, entered: Node) -> Node:
         """The next inputs of `region` from inputs in `entered`, as current inputs."""
         inputs = self.bdd.exist(self.current_bits, region & entered)
         return self.bdd.let(self.to_current, inputs) if self.to_current else inputs
@@ -134,7 +135,7 @@ class Cofactors:
 
 Target = NodeKey | int
 """A node, or NOT_ADMISSIBLE."""
-Regions = dict[Target, Any]
+Regions = dict[Target, Node]
 """Target -> the (inputs, next inputs) that lead there."""
 
 
@@ -158,7 +159,7 @@ class Moves:
         self.goals = len(cof.clauses.sys_goals)
         self._memo: dict[NodeKey, Regions] = {}
 
-    def credit(self, out: Regions, region: Any, state: StateKey, mode: int) -> None:
+    def credit(self, out: Regions, region: Node, state: StateKey, mode: int) -> None:
         """Add `region` toward `state`, its goal advanced past the goals already met there."""
         bdd = self.cof.bdd
         found = bdd.false
@@ -206,9 +207,9 @@ class Moves:
             _add(out, NOT_ADMISSIBLE, na)
         return out
 
-    def _assign(self, out: Regions, state: StateKey, remaining: Any, src: Any, goal: int,
+    def _assign(self, out: Regions, state: StateKey, remaining: Node, src: Node, goal: int,
                 cands: list[tuple[int, int, StateKey]], progress: tuple[int, int] | None
-                ) -> Any:
+                ) -> Node:
         """Give each (inputs, next inputs) in `remaining & src` its first candidate; the
         successor pursues `goal`."""
         cof, bdd = self.cof, self.cof.bdd
@@ -227,7 +228,7 @@ class Moves:
         return remaining
 
 
-def _add(out: Regions, target: Target, region: Any) -> None:
+def _add(out: Regions, target: Target, region: Node) -> None:
     out[target] = out[target] | region if target in out else region
 
 
@@ -249,13 +250,13 @@ class Decisions:
         self.row_list: list[Test] = []
         self._memo: dict[tuple[object, ...], Structure | None] = {}
 
-    def build(self, regions: Regions, care: Any) -> Structure:
+    def build(self, regions: Regions, care: Node) -> Structure:
         """The decision diagram of a move on the `care` inputs (over the entered ones)."""
         parts = tuple(sorted(regions.items(), key=lambda kv: repr(kv[0])))
         out = self._mk(parts, care, 0)
         return NOT_ADMISSIBLE if out is None else out
 
-    def _mk(self, parts: tuple[tuple[Target, Any], ...], care: Any, level: int
+    def _mk(self, parts: tuple[tuple[Target, Node], ...], care: Node, level: int
             ) -> Structure | None:
         bdd = self.bdd
         if care == bdd.false:
@@ -311,13 +312,13 @@ def extract(mission: Mission, dfts: Dfts, clauses: Formulas, solved: Solved,
 
 
 def _reachable(moves: Moves, cof: Cofactors, start_regions: list[Regions],
-               progress: Callable[[int], None] | None) -> dict[NodeKey, Any]:
+               progress: Callable[[int], None] | None) -> dict[NodeKey, Node]:
     """Every reachable node and the inputs it can be entered with (a worklist fixpoint)."""
     bdd = cof.bdd
-    entered: dict[NodeKey, Any] = {}
+    entered: dict[NodeKey, Node] = {}
     queue: deque[NodeKey] = deque()
 
-    def reach(target: NodeKey, inputs: Any) -> None:
+    def reach(target: NodeKey, inputs: Node) -> None:
         old = entered.get(target, bdd.false)
         new = old | inputs
         if new != old:
@@ -342,7 +343,7 @@ def _reachable(moves: Moves, cof: Cofactors, start_regions: list[Regions],
     return entered
 
 
-def _number(mission: Mission, moves: Moves, cof: Cofactors, entered: dict[NodeKey, Any],
+def _number(mission: Mission, moves: Moves, cof: Cofactors, entered: dict[NodeKey, Node],
             start_regions: list[tuple[Cell, Regions]]) -> Strategy:
     """Decision diagrams on the reachable inputs; nodes numbered breadth-first."""
     decisions = Decisions(mission, cof)

@@ -29,8 +29,8 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
 
+from swarmspec.synthesis.bdd import Manager, Node
 from swarmspec.synthesis.bdd_game import F, Game, X, Y, cudd
 
 Progress = Callable[[str, str], None]
@@ -42,12 +42,12 @@ class Layers:
     """The layers of one Y_j: ys[r] is Y_j^r (nested), xs[r][i] the X set of assumption i
     computed in round r (empty without liveness assumptions)."""
 
-    seed: Any
-    ys: list[Any]
-    xs: list[list[Any]] = field(default_factory=list)
+    seed: Node
+    ys: list[Node]
+    xs: list[list[Node]] = field(default_factory=list)
 
     @property
-    def final(self) -> Any:
+    def final(self) -> Node:
         return self.ys[-1]
 
 
@@ -68,22 +68,22 @@ class Operators:
         self.env = game.clauses.env_safety
         self.not_env = ~self.env
 
-    def prime(self, u: Any) -> Any:
+    def prime(self, u: Node) -> Node:
         return self.bdd.let(self.prime_map, u)
 
-    def cpre(self, y: Any, y_next: Any | None = None, sources: Any | None = None) -> Any:
+    def cpre(self, y: Node, y_next: Node | None = None, sources: Node | None = None) -> Node:
         """Positions (among `sources`, default all) that can force a move into `y`."""
         moves = self.sys if sources is None else self.sys & sources
         target = self.prime(y) if y_next is None else y_next
         good = self.dd.and_exists(moves, target, self.next_state)
         return self.dd.or_forall(self.not_env, good, self.next_inputs) & self.valid
 
-    def some_move_into(self, front_next: Any) -> Any:
+    def some_move_into(self, front_next: Node) -> Node:
         """Positions with some admissible move into the (primed) set."""
         into = self.dd.and_exists(self.sys, front_next, self.next_state)
         return self.dd.and_exists(self.env, into, self.next_inputs)
 
-    def attractor(self, seed: Any, cover: Any, report: Callable[[int], None]) -> Layers:
+    def attractor(self, seed: Node, cover: Node, report: Callable[[int], None]) -> Layers:
         """Layers of lfp Y. seed | cpre Y, frontier by frontier, until Y covers `cover`."""
         bdd = self.bdd
         y = (seed | self.cpre(bdd.false)) & self.valid
@@ -102,7 +102,7 @@ class Operators:
             layers.ys.append(y)
         return layers
 
-    def layers(self, seed: Any, env_goals: list[Any], cover: Any,
+    def layers(self, seed: Node, env_goals: list[Node], cover: Node,
                report: Callable[[int], None]) -> Layers:
         """Layers of lfp Y. OR_i gfp X. seed | cpre Y | (!J_i & cpre X), until Y covers
         `cover`; the X sets of each round are kept for extraction."""
@@ -138,7 +138,7 @@ class Solution:
     """The winning positions and, per liveness guarantee, its layers at the fixpoint."""
 
     game: Game
-    z: Any
+    z: Node
     per_goal: list[Layers]
     rounds: int
     """Rounds over the goals until Z stopped narrowing."""
@@ -147,18 +147,18 @@ class Solution:
         self._hint: dict[tuple[int, int], int] = {}
         """(goal, class number) -> the last rank found: the search starts there."""
 
-    def winning(self, state: tuple[int, int, int]) -> Any:
+    def winning(self, state: tuple[int, int, int]) -> Node:
         """Winning inputs at a state (formation index, column, row)."""
         return self.game.bdd.let(self.game.space.state_bits(*state), self.z)
 
-    def ranks(self, goal: int, key: tuple[int, int, int]) -> list[tuple[int, int, Any]]:
+    def ranks(self, goal: int, key: tuple[int, int, int]) -> list[tuple[int, int, Node]]:
         """(rank, X mask, inputs) classes of the positions at a state in Y_goal: the first
         layer holding them and the liveness assumptions whose X set of that round does."""
         bdd = self.game.bdd
         state = self.game.space.state_bits(*key)
         layers = self.per_goal[goal]
         ys = layers.ys
-        out: list[tuple[int, int, Any]] = []
+        out: list[tuple[int, int, Node]] = []
         covered, lo = bdd.false, 0
         full = bdd.let(state, ys[-1])
         while covered != full:
@@ -170,7 +170,7 @@ class Solution:
         return out
 
     def _first_change(self, hint: tuple[int, int], state: dict[str, bool], lo: int,
-                      covered: Any) -> int:
+                      covered: Node) -> int:
         """The first layer from `lo` on that adds inputs at `state` (there is one; layers are
         nested, so the test is monotone): a galloping search from the last answer, since
         extraction asks about neighbouring states one after another and their ranks differ
@@ -206,8 +206,8 @@ class Solution:
         return high
 
 
-def _x_classes(bdd: Any, layers: Layers, r: int, state: dict[str, bool], inputs: Any
-               ) -> list[tuple[int, Any]]:
+def _x_classes(bdd: Manager, layers: Layers, r: int, state: dict[str, bool], inputs: Node
+               ) -> list[tuple[int, Node]]:
     """Split `inputs` by which X sets of round r hold them (bit i: assumption i)."""
     parts = [(0, inputs)]
     for i, x in enumerate(layers.xs[r] if layers.xs else []):
@@ -228,7 +228,7 @@ def _reporter(progress: Progress | None, where: str) -> Callable[[int], None]:
     return report
 
 
-Narrowed = Callable[[Any, int, Layers], None]
+Narrowed = Callable[[Node, int, Layers], None]
 """narrowed(z, j, layers): goal j's layers (computed to their fixpoint) removed positions
 from z; what the environment's counter-strategy reads (`counter.py`)."""
 

@@ -34,7 +34,7 @@ import contextlib
 import io
 import time
 from collections.abc import Iterable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -42,7 +42,8 @@ import numpy as np
 from swarmspec import formula as fm
 from swarmspec.abstraction.dfts import DIRECTIONS, Dfts, region_table
 from swarmspec.mission import Cell, Clause, ClauseKind, Mission
-from swarmspec.synthesis.result import Explanation, SynthesisResult
+from swarmspec.synthesis.bdd import Node
+from swarmspec.synthesis.result import Explanation, OmegaStats, SynthesisResult
 
 X, Y, F = "x", "y", "f"
 SHIFTS = {(1, 0): f"({X}' = {X} + 1) /\\ ({Y}' = {Y})",
@@ -59,7 +60,7 @@ def input_var(k: int) -> str:
 @dataclass(frozen=True)
 class OmegaResult:
     realizable: bool
-    transducer_nodes: int
+    stats: OmegaStats
     states: int
     edges: int
     timings: dict[str, float] = field(default_factory=dict)
@@ -67,18 +68,20 @@ class OmegaResult:
     kind: str = "omega"
     """The explanation's kind: 'start-missing', 'init-guarantee' or 'omega' (a lost game)."""
     core: tuple[Clause, ...] = ()
-    details: dict[str, Any] = field(default_factory=dict)
     automaton: Any = field(default=None, repr=False, compare=False)
     """The solved omega automaton (transducer in `action['impl']`); None if none was built."""
-    winning: Any = field(default=None, repr=False, compare=False)
+    winning: Node | None = field(default=None, repr=False, compare=False)
     """The winning set: a BDD in the automaton's manager over state and inputs."""
+
+    @property
+    def transducer_nodes(self) -> int:
+        return self.stats.transducer_nodes
 
     def as_result(self) -> SynthesisResult:
         why = None if self.realizable else Explanation(
             self.kind, self.reason or "omega finds the mission unrealizable", self.core)
-        details = {"omega_transducer_nodes": self.transducer_nodes, **self.details}
         return SynthesisResult(self.realizable, None, self.states, self.edges, self.timings,
-                               why, "omega", details)
+                               why, "omega", self.stats)
 
 
 class Model:
@@ -90,7 +93,7 @@ class Model:
         self.mission, self.dfts = mission, d
         self.inputs = [input_var(k) for k in range(len(mission.inputs))]
         aut = trl.Automaton()
-        domains: dict[str, Any] = {}
+        domains: dict[str, str | tuple[int, int]] = {}
         for var, inp in zip(self.inputs, mission.inputs, strict=True):
             domains[var] = "bool" if inp.is_bool else (0, len(inp.domain) - 1)
         grid = mission.grid
@@ -102,23 +105,23 @@ class Model:
         aut.prime_varlists()
         aut.moore, aut.plus_one, aut.qinit = False, False, r"\A \A"
         self.aut = aut
-        self._exprs: dict[str, Any] = {}
-        self._rows: dict[tuple[bool, tuple[tuple[int, int], ...]], Any] = {}
-        self._regions: dict[tuple[str, bool], Any] = {}
-        self.algebra = fm.bitwise(lambda v: aut.true if v else aut.false,
-                                  lambda a, b: a.equiv(b))
+        self._exprs: dict[str, Node] = {}
+        self._rows: dict[tuple[bool, tuple[tuple[int, int], ...]], Node] = {}
+        self._regions: dict[tuple[str, bool], Node] = {}
+        self.algebra: fm.Algebra[Node] = fm.bitwise(lambda v: aut.true if v else aut.false,
+                                                    lambda a, b: a.equiv(b))
         self._build()
 
-    def expr(self, text: str) -> Any:
+    def expr(self, text: str) -> Node:
         """omega's BDD of a formula text, cached (parsing is the slow part)."""
         if text not in self._exprs:
             self._exprs[text] = self.aut.add_expr(text)
         return self._exprs[text]
 
-    def cells(self, table: np.ndarray, primed: bool = False) -> Any:
+    def cells(self, table: np.ndarray, primed: bool = False) -> Node:
         """The cells where `table[c, r]` holds, per column as runs of rows (few on maps)."""
         p = "'" if primed else ""
-        u = self.aut.false
+        u: Node = self.aut.false
         for c in np.flatnonzero(table.any(axis=1)):
             rows = np.flatnonzero(table[c])
             breaks = np.flatnonzero(np.diff(rows) > 1)
@@ -133,13 +136,13 @@ class Model:
             u |= self.expr(f"{X}{p} = {int(c)}") & self._rows[key]
         return u
 
-    def region(self, name: str, primed: bool) -> Any:
+    def region(self, name: str, primed: bool) -> Node:
         key = (name, primed)
         if key not in self._regions:
             self._regions[key] = self.cells(region_table(self.mission, name), primed)
         return self._regions[key]
 
-    def atom(self, f: fm.Atom | fm.Compare, primed: bool) -> Any:
+    def atom(self, f: fm.Atom | fm.Compare, primed: bool) -> Node:
         p = "'" if primed else ""
         if isinstance(f, fm.Compare):
             k = next(i for i, inp in enumerate(self.mission.inputs) if inp.name == f.name)
@@ -154,21 +157,21 @@ class Model:
             return self.expr(f"{self.inputs[k]}{p}")
         raise ValueError(f"unresolved atom '{f.name}'")
 
-    def compile(self, body: fm.Formula) -> Any:
+    def compile(self, body: fm.Formula) -> Node:
         """The BDD of a clause body (`next` primes the atoms under it)."""
         return fm.fold(body, self.atom, self.algebra)
 
-    def conjoin(self, bodies: Iterable[fm.Formula]) -> Any:
-        u = self.aut.true
+    def conjoin(self, bodies: Iterable[fm.Formula]) -> Node:
+        u: Node = self.aut.true
         for body in bodies:
             u &= self.compile(body)
         return u
 
-    def dfts_action(self) -> Any:
+    def dfts_action(self) -> Node:
         """The DFTS edges (stay, moves, switches) as an action over (state, next state)."""
         d = self.dfts
         same_cell = self.expr(f"({X}' = {X}) /\\ ({Y}' = {Y})")
-        u = self.aut.false
+        u: Node = self.aut.false
         for f in range(len(d.formations)):
             here = self.expr(f"{F} = {f}")
             keep = here & self.expr(f"{F}' = {f}")
@@ -217,7 +220,7 @@ class Model:
                            if c.kind is ClauseKind.LIVENESS] or [aut.true]
         self.init_guarantees = [c for c in guarantee if c.kind is ClauseKind.INIT]
 
-    def start_text(self, cell: Cell, inputs: Any) -> str:
+    def start_text(self, cell: Cell, inputs: Node) -> str:
         """`start (c,r) F`, with an input valuation from `inputs` (over the inputs only)."""
         m = self.mission
         text = f"start ({cell[0]},{cell[1]}) {m.start.formation}"
@@ -231,12 +234,13 @@ class Model:
             parts.append(f"{inp.name} = {str(value).lower() if inp.is_bool else value}")
         return f"{text} with {', '.join(parts)}"
 
-    def at_start(self, cell: Cell, u: Any) -> Any:
+    def at_start(self, cell: Cell, u: Node) -> Node:
         """`u` at start cell `cell` in the start formation (over the inputs)."""
         f = self.dfts.formations.index(self.mission.start.formation)
-        return self.aut.let({F: f, X: cell[0], Y: cell[1]}, u)
+        here: Node = self.aut.let({F: f, X: cell[0], Y: cell[1]}, u)  # omega's let: integers
+        return here
 
-    def first_start(self, u: Any) -> str:
+    def first_start(self, u: Node) -> str:
         """The first start (cells sorted) where `u` holds for some inputs, as text."""
         for cell in sorted(self.mission.start.cells):
             here = self.at_start(cell, self.init_inputs & u)
@@ -269,21 +273,20 @@ def synthesize(mission: Mission, dfts: Dfts) -> OmegaResult:
         if not dfts.has_state(cell, form):
             from swarmspec.abstraction.explain import why_missing
 
-            return OmegaResult(False, 0, n, e, clock.timings,
+            return OmegaResult(False, OmegaStats(), n, e, clock.timings,
                                f"the start state ({cell[0]},{cell[1]}) {form} is not in the "
                                f"transition system: {why_missing(mission, cell, form)}",
                                "start-missing")
     model = Model(mission, dfts)
     aut = model.aut
-    details: dict[str, Any] = {"omega_action_nodes": len(aut.action["sys"])}
+    action_nodes = len(aut.action["sys"])
     clock.lap("omega model")
     z, yij, xijk = gr1.solve_streett_game(aut)
-    details["omega_winning_nodes"] = len(z)
-    details["omega_layers"] = [len(yj) for yj in yij]
+    solved = OmegaStats(0, action_nodes, len(z), tuple(len(yj) for yj in yij))
     clock.lap("omega solve")
 
     def lost(reason: str, kind: str = "omega", core: tuple[Clause, ...] = ()) -> OmegaResult:
-        return OmegaResult(False, 0, n, e, clock.timings, reason, kind, core, details, aut, z)
+        return OmegaResult(False, solved, n, e, clock.timings, reason, kind, core, aut, z)
 
     # omega prints why the initial condition fails (to stdout, which `--json` output owns);
     # the reason names a losing start instead
@@ -300,11 +303,10 @@ def synthesize(mission: Mission, dfts: Dfts) -> OmegaResult:
     if aut.init["env"] == aut.false:
         # no admissible start (the initial assumptions exclude every one): won vacuously,
         # and omega's construction would have nothing to start from
-        details["omega_transducer"] = "no admissible start"
-        return OmegaResult(True, 0, n, e, clock.timings, details=details, automaton=aut,
-                           winning=z)
+        return OmegaResult(True, replace(solved, no_admissible_start=True), n, e,
+                           clock.timings, automaton=aut, winning=z)
     with contextlib.redirect_stdout(io.StringIO()):
         impl = gr1.make_streett_transducer(z, yij, xijk, aut)
     clock.lap("omega transducer")
-    return OmegaResult(True, len(impl), n, e, clock.timings, details=details, automaton=aut,
-                       winning=z)
+    return OmegaResult(True, replace(solved, transducer_nodes=len(impl)), n, e, clock.timings,
+                       automaton=aut, winning=z)

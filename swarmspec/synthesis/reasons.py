@@ -20,13 +20,13 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
 
 from swarmspec.abstraction import reach
 from swarmspec.abstraction.dfts import Dfts
 from swarmspec.controller.program import Edge, StateKey
 from swarmspec.diagnostics import Span
 from swarmspec.mission import Cell, Clause, ClauseKind, Mission
+from swarmspec.synthesis.bdd import Node
 from swarmspec.synthesis.bdd_game import Formulas, Game, Space, formulas
 from swarmspec.synthesis.counter import CounterStrategy, Play, Position, Toward, pick, unroll
 from swarmspec.synthesis.fixpoint import Operators, Progress
@@ -85,14 +85,14 @@ class Diagnosis:
     """The environment's strategy (on the core's game), for `swarmspec play`."""
 
 
-def cooperative(game: Game) -> Any:
+def cooperative(game: Game) -> Node:
     """Positions from which some play (both sides choosing) keeps every safety clause and
     meets every liveness clause of both sides infinitely often (a generalised Buechi game
     with existential moves)."""
     ops = Operators(game)
     dd = ops.dd
 
-    def epre(t: Any) -> Any:
+    def epre(t: Node) -> Node:
         into = dd.and_exists(ops.sys, ops.prime(t), ops.next_state)
         return dd.and_exists(ops.env, into, ops.next_inputs) & ops.valid
 
@@ -118,13 +118,13 @@ def start_has_play(game: Game, start: StateKey) -> bool:
                 != space.bdd.false)
 
 
-def _game(space: Space, dfts: Dfts, rel: Any, valid: Any, chosen: Sequence[int],
+def _game(space: Space, dfts: Dfts, rel: Node, valid: Node, chosen: Sequence[int],
           assumptions: Sequence[int] | None) -> Game:
     clauses: Formulas = formulas(space, chosen, None, assumptions)
     return Game(space.mission, dfts, space, rel, valid & clauses.input_types, clauses)
 
 
-def assumption_core(space: Space, dfts: Dfts, rel: Any, valid: Any, chosen: Sequence[int],
+def assumption_core(space: Space, dfts: Dfts, rel: Node, valid: Node, chosen: Sequence[int],
                     start: StateKey) -> list[int]:
     """A minimal set of assumptions (indices) with which no play meets the guarantees
     `chosen` from `start` (deletion-based, like the guarantee core)."""

@@ -8,33 +8,30 @@ whether any run at all (both sides cooperating, the swarm moving as the DFTS let
 keeps every assumption from the start (`reasons.cooperative`); W711 solves the GR(1) game
 whose only system goal is `false`, which the swarm wins exactly where it can force the
 environment to violate a safety assumption or to miss a liveness assumption for ever.
-Above `LIMIT` states they are not run: building the game's relation alone took 15 s on
-the 1024 x 1024 benchmark map, a quarter of synthesis there.
+Above `MAX_SEPARATION_STATES` states they are not run: building the game's relation alone
+took 15 s on the 1024 x 1024 benchmark map, a quarter of synthesis there.
 """
 
 from __future__ import annotations
 
 from dataclasses import replace
-from typing import Any
 
 from swarmspec.abstraction import reach
 from swarmspec.abstraction.dfts import Dfts
 from swarmspec.controller.program import StateKey
 from swarmspec.diagnostics import Diagnostic, Note, error, warning
-from swarmspec.limits import MAX_MINIMIZED
+from swarmspec.limits import MAX_MINIMIZED, MAX_SEPARATION_STATES
 from swarmspec.mission import ClauseKind, Mission
+from swarmspec.synthesis.bdd import Node
 from swarmspec.synthesis.bdd_game import Game, Space, dfts_relation, formulas
 from swarmspec.synthesis.fixpoint import solve
 from swarmspec.synthesis.reasons import assumption_core, start_has_play
-
-LIMIT = 200_000
-"""The largest DFTS (states) the checks run on: 0.3 s on the 256 x 256 benchmark map."""
 
 
 def run(mission: Mission, dfts: Dfts) -> list[Diagnostic]:
     """E610 or W711 for a mission with assumptions and a start in the abstraction."""
     starts = [s for s in reach.start_keys(mission) if dfts.exists[s]]
-    if not mission.assumptions or not starts or dfts.num_states > LIMIT:
+    if not mission.assumptions or not starts or dfts.num_states > MAX_SEPARATION_STATES:
         return []
     space = Space(mission)
     rel, valid = dfts_relation(space, dfts)
@@ -54,7 +51,7 @@ def run(mission: Mission, dfts: Dfts) -> list[Diagnostic]:
     return []
 
 
-def _forced(space: Space, dfts: Dfts, rel: Any, valid: Any, safety: list[int],
+def _forced(space: Space, dfts: Dfts, rel: Node, valid: Node, safety: list[int],
             assumptions: list[int] | None, start: StateKey) -> bool:
     """The swarm, within its safety guarantees, can force a violation of `assumptions`
     from `start`."""
@@ -64,7 +61,7 @@ def _forced(space: Space, dfts: Dfts, rel: Any, valid: Any, safety: list[int],
     return _won_from(game, solve(game).z, start)
 
 
-def _forcing_core(space: Space, dfts: Dfts, rel: Any, valid: Any, safety: list[int],
+def _forcing_core(space: Space, dfts: Dfts, rel: Node, valid: Node, safety: list[int],
                   start: StateKey) -> list[int]:
     """A minimal set of assumptions the swarm can still force the environment to break
     (deletion-based, like the cores of `core.py` and `reasons.py`)."""
@@ -76,7 +73,7 @@ def _forcing_core(space: Space, dfts: Dfts, rel: Any, valid: Any, safety: list[i
     return core
 
 
-def _won_from(game: Game, z: Any, start: StateKey) -> bool:
+def _won_from(game: Game, z: Node, start: StateKey) -> bool:
     """Every initial input the assumptions allow at `start` lies in `z`."""
     bdd, bits = game.bdd, game.space.state_bits(*start)
     init = bdd.let(bits, game.clauses.init_inputs & game.clauses.input_types)

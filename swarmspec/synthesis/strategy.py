@@ -106,8 +106,8 @@ class Strategy:
             done.add(r)
             if r >= 0:
                 seen[r] = None
-            elif r < NOT_ADMISSIBLE:
-                stack.extend(reversed(self.choices[choice_index(r)][2]))
+            elif (index := choice_index(r)) is not None:
+                stack.extend(reversed(self.choices[index][2]))
         return tuple(seen)
 
     def successors(self, node: int) -> tuple[int, ...]:

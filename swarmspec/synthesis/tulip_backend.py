@@ -30,7 +30,7 @@ from swarmspec import formula as fm
 from swarmspec.abstraction import dfts as dfts_mod
 from swarmspec.abstraction import feasibility
 from swarmspec.mission import ClauseKind, Mission
-from swarmspec.synthesis.result import Explanation, SynthesisResult
+from swarmspec.synthesis.result import Explanation, SynthesisResult, TulipStats
 
 RECURSION_LIMIT = 1_000_000
 
@@ -48,7 +48,7 @@ class TulipResult:
         why = None if self.realizable else Explanation("tulip", self.reason or
                                                        "TuLiP finds the mission unrealizable")
         return SynthesisResult(self.realizable, None, self.states, self.edges, self.timings,
-                               why, "tulip", {"tulip_strategy_nodes": self.strategy_nodes})
+                               why, "tulip", TulipStats(self.strategy_nodes))
 
 
 class Names:
@@ -89,7 +89,7 @@ TULIP_SYNTAX: fm.Algebra[str] = fm.Algebra(
 """Formulas as TuLiP's GR(1) syntax."""
 
 
-def _holds_on_labels(f: fm.Formula, labels: set[str], values: dict[str, Any]) -> bool:
+def _holds_on_labels(f: fm.Formula, labels: set[str], values: dict[str, fm.Value]) -> bool:
     """A state formula over a labelled FTS state and input values."""
     def leaf(atom: fm.Atom | fm.Compare, primed: bool) -> bool:
         if isinstance(atom, fm.Compare):
@@ -113,7 +113,7 @@ def build(mission: Mission, d: dfts_mod.Dfts) -> tuple[Any, Any, Names]:
             ts.transitions.add(names.state(*state), names.state(*nxt))
     for cell in mission.start.cells:
         ts.states.initial.add(names.state(cell, mission.start.formation))
-    env_vars: dict[str, Any] = {}
+    env_vars: dict[str, str | tuple[int, int]] = {}
     env_init: list[str] = []
     for inp in mission.inputs:
         var = names.input[inp.name]

@@ -19,6 +19,7 @@ from matplotlib.patches import Circle, Rectangle
 from matplotlib.text import Text
 from PIL import Image
 
+from swarmspec import files
 from swarmspec.mission import Mission
 from swarmspec.record import Run
 from swarmspec.viz.plots import inputs_text, plot_map, robot_color, slot_order
@@ -99,6 +100,7 @@ def animate(mission: Mission, run: Run, path: str | Path, *, max_frames: int = 2
         images.append(Image.fromarray(rgba[..., :3].copy()).quantize(colors=64))
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    images[0].save(path, format="GIF", save_all=True, append_images=images[1:],
-                   duration=max(20, int(round(1000 / fps))), loop=0)
+    with files.replacing(path) as fh:
+        images[0].save(fh, format="GIF", save_all=True, append_images=images[1:],
+                       duration=max(20, int(round(1000 / fps))), loop=0)
     return path

@@ -67,10 +67,11 @@ def paths(strategy: Strategy, ref: int, tests: tuple[str, ...] = ()
           ) -> Iterator[tuple[int, tuple[str, ...]]]:
     """(target, the tests on the way) for every path of a reference's decision diagram;
     `x` is an input as the node was entered with it, `x'` its new value."""
-    if ref >= NOT_ADMISSIBLE:
+    index = choice_index(ref)
+    if index is None:  # a node or NOT_ADMISSIBLE
         yield ref, tests
         return
-    k, when, children = strategy.choices[choice_index(ref)]
+    k, when, children = strategy.choices[index]
     name = strategy.input_names[k] + ("'" if when == NEW else "")
     for value, child in zip(strategy.input_domains[k], children, strict=True):
         yield from paths(strategy, child, (*tests, f"{name}={value}"))

@@ -32,6 +32,7 @@ from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.patches import Circle, Patch, Rectangle  # noqa: E402
 
+from swarmspec import files  # noqa: E402
 from swarmspec.controller.program import State  # noqa: E402
 from swarmspec.mission import OBSTACLE, Mission, Region  # noqa: E402
 from swarmspec.record import Letter, Run  # noqa: E402
@@ -301,10 +302,15 @@ def new_figure(width: float, height: float) -> Figure:
 
 
 def save_png(fig: Figure, path: str | Path) -> Path:
+    """Write `fig` to `path` as a PNG, atomically (`swarmspec.files`: a failed write leaves
+    the previous file), and close it."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, format="png", bbox_inches="tight")
-    plt.close(fig)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with files.replacing(path) as fh:
+            fig.savefig(fh, format="png", bbox_inches="tight")
+    finally:
+        plt.close(fig)
     return path
 
 
@@ -424,7 +430,7 @@ def plot_abstract(mission: Mission, run: Run, path: str | Path) -> Path:
     """Fig. 2: the abstract state space W x F as one grid plane per formation, stacked
     along z; the run's abstract states as a blue path, the waypoints as red dots."""
     # mplot3d ships no type information
-    from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # type: ignore[import-untyped]
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # type: ignore[import-untyped]  # no stubs
 
     grid = mission.grid
     s = grid.cell_size

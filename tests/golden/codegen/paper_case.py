@@ -22,11 +22,11 @@ import itertools
 import math
 import os
 import sys
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field, fields
 from enum import IntEnum
 from functools import cache
-from typing import Any, NamedTuple
+from typing import Any, NamedTuple, Self
 
 import casadi as ca
 import numpy as np
@@ -78,20 +78,10 @@ SOURCE_LINES = {
     "guarantee always eventually battery": 59,
 }
 
-# --- the map and the formations ----------------------------------------------------------
-OBSTACLES = ((1, 1), (1, 2), (1, 3), (2, 1), (3, 1))
-FORMATION_NAMES = ("horizon", "vertical", "triangle")
-FORMATION_OFFSETS = (
-    ((-0.35, 0.0), (0.0, 0.0), (0.35, 0.0)),
-    ((0.0, -0.43), (0.0, -0.07), (0.0, 0.5)),
-    ((0.0, 0.8), (-0.6, -0.4), (0.6, -0.4)),
-)
-INPUT_NAMES = ("battery",)
-INPUT_DOMAINS = ((False, True),)
-
 # --- the strategy: a Mealy machine with 29 nodes -----------------------------------------
 # A reference is a node (>= 0), -1 (NOT_ADMISSIBLE: the inputs break a safety
-# assumption) or a choice: reference -2 - k stands for CHOICES[k].
+# assumption) or a choice: reference -2 - k stands for CHOICES[k]. Formations and inputs are
+# numbered in the order MISSION lists them.
 # Node -> (column, row, formation index) of the abstract state the swarm steers to.
 OUTPUTS = (
     (0, 0, 1),  # node 0
@@ -130,7 +120,7 @@ MOVES = (
     -29, -30, -31, -32, -33, 22, -34, -36, -38, -40, -42, -44, -17,  # node 16
 )
 # Choice -> (input index, 0: the value the node was entered with / 1: the new
-# value, one reference per value in INPUT_DOMAINS order).
+# value, one reference per value of the input, in MISSION["inputs"] order).
 CHOICES = (
     (0, 1, (-1, 0)),  # choice 0
     (0, 0, (-4, 2)),  # choice 1
@@ -363,15 +353,38 @@ Entry = ca.SX | float
 Terms = list[tuple[int, Entry]]
 
 
+@dataclass(frozen=True)
+class Decision:
+    """The QP's decision vector ``z = [u_1, ..., u_r, slacks]``: robot i's velocity in columns
+    2i and 2i + 1, then one column per slack of the formulation (`Form.slacks`, in order)."""
+
+    robots: int
+    slacks: tuple[str, ...]
+
+    @property
+    def velocities(self) -> slice:
+        return slice(0, 2 * self.robots)
+
+    @property
+    def slack(self) -> dict[str, int]:
+        """Slack name -> its column."""
+        return {name: 2 * self.robots + k for k, name in enumerate(self.slacks)}
+
+    def per_column(self, velocity: float, slack: dict[str, float]) -> list[float]:
+        """One value per column of z (a cost, a bound, the Hessian's diagonal): `velocity` for
+        every velocity entry, `slack[name]` for each slack."""
+        return [velocity] * (2 * self.robots) + [slack[name] for name in self.slacks]
+
+
 class Rows:
     """The constraint matrix A of the QP, built one row at a time; it owns the row counter.
 
     Every row is either ``A z <= upper`` (lower = -inf) or ``A z >= 0`` (upper = +inf), over
-    ``z = [u_1, ..., u_r, slack_1, ...]`` with the slacks of the formulation."""
+    the decision vector `z` (`Decision`)."""
 
-    def __init__(self, nu: int, slacks: Sequence[str]) -> None:
-        self.slack = {name: nu + k for k, name in enumerate(slacks)}
-        self.columns = nu + len(slacks)
+    def __init__(self, z: Decision) -> None:
+        self.slack = z.slack
+        self.columns = 2 * z.robots + len(z.slacks)
         self.entries: list[tuple[int, int, Entry]] = []
         self.lower: list[Entry] = []
         self.upper: list[Entry] = []
@@ -690,16 +703,234 @@ def _solver_options(solver: str) -> dict[str, Any]:
     return base
 
 
-class _Compiled:
-    """One formulation compiled to a flat casadi Function (one input vector, one output
-    vector [u, delta1, delta2, violation, max |u_i|^2, delta1 or inf]) and its zero-copy
-    buffer."""
+def fill_slots(target: np.ndarray, rows: Sequence[Sequence[float]] | None, width: int,
+               inactive: tuple[float, ...]) -> None:
+    """Write `rows` (each `width` numbers) into the first slots of `target`, `inactive` into
+    the rest; ValueError when there are more rows than slots."""
+    slots = target.size // width
+    given = 0 if rows is None else len(rows)
+    if given > slots:
+        raise ValueError(f"{given} slots given, QP has {slots}")
+    if given:
+        target[:given * width] = np.asarray(rows, dtype=float).reshape(-1)
+    for k in range(given, slots):
+        target[k * width:(k + 1) * width] = inactive
 
-    def __init__(self, function: ca.Function, inputs: np.ndarray, nu: int, solver: str) -> None:
+
+# --- the layout of the compiled QP's output ---------------------------------------------
+
+class Answer(NamedTuple):
+    """One formulation's answer as casadi expressions, in the order of its flat output: the
+    velocities, delta1 (nan in the fallback), delta2 (max_barrier_rate where the barriers run
+    at that fixed rate), the largest scaled constraint violation, max_i |u_i|^2 (the polygon
+    may leave a rounding excess over max_speed) and the certificate's premise (delta1; inf in
+    the fallback, which has no certificate)."""
+
+    u: ca.MX
+    delta1: ca.MX
+    delta2: ca.MX
+    violation: ca.MX
+    peak_speed2: ca.MX
+    premise: ca.MX
+
+
+@dataclass(frozen=True)
+class OutputLayout:
+    """Where each entry of `Answer` sits in the flat output vector of a compiled formulation."""
+
+    velocities: slice
+    delta1: int
+    delta2: int
+    violation: int
+    peak_speed2: int
+    premise: int
+    size: int
+
+    @classmethod
+    def for_robots(cls, robots: int) -> Self:
+        nu = 2 * robots
+        # the 2r velocities first, then one entry per further field of Answer, in its order
+        scalars = {name: nu + k for k, name in enumerate(Answer._fields[1:])}
+        return cls(velocities=slice(0, nu), size=nu + len(scalars), **scalars)
+
+
+# --- building: the casadi problem, once per swarm shape --------------------------------------
+
+@dataclass(frozen=True)
+class Formulation:
+    """One formulation built over the QP's parameters: its decision vector, rows, Hessian,
+    data Function (parameters -> A, lba, uba) and conic solver."""
+
+    form: Form
+    z: Decision
+    rows: Rows
+    hessian: ca.DM
+    data: ca.Function
+    conic: ca.Function
+
+
+class QpBuilder:
+    """Builds the QP of one swarm shape (robots, formation pairs, collision slots, extra
+    half-plane and ellipse slots): the parameter symbols, then per formulation its rows, cost
+    and bounds, compiled to casadi Functions. Nothing here runs per control step."""
+
+    def __init__(self, params: QpParams) -> None:
+        self.params = params
+        self.robots = r = params.robots
+        self.local = params.pairs == "local" and r > 1
+        # collision CBF rows: one per pair, or in "local" mode local_pairs (3 r unless given)
+        # that each step fills with the close pairs
+        slots = params.local_pairs if params.local_pairs is not None else 3 * r
+        self.slots = min(slots, r * (r - 1) // 2) if self.local else r * (r - 1) // 2
+        self.formation_pairs = formation_pairs(r, params.pairs)
+        self.symbols, self.names = self._symbols()
+        self.sizes = [int(s.numel()) for s in self.symbols]
+
+    def _symbols(self) -> tuple[list[ca.SX], list[str]]:
+        """The QP's parameters: state, waypoint, offsets, box, slots (and pair selection)."""
+        p, nu = self.params, 2 * self.robots
+        symbols = [ca.SX.sym("x", nu), ca.SX.sym("w", 2), ca.SX.sym("offsets", nu),
+                   ca.SX.sym("box", 5), ca.SX.sym("halfplanes", 3 * p.halfplanes),
+                   ca.SX.sym("ellipses", 6 * p.ellipses)]
+        names = ["x", "w", "offsets", "box", "halfplanes", "ellipses"]
+        if self.local:
+            symbols.append(ca.SX.sym("pair_select", self.slots * self.robots))
+            names.append("pair_select")
+        return symbols, names
+
+    def formulation(self, form: Form) -> Formulation:
+        z = Decision(self.robots, form.slacks)
+        rows = self._rows(form, z)
+        amat = rows.matrix()
+        data = ca.Function("swarm_qp_data", self.symbols, [amat, ca.vertcat(*rows.lower),
+                                                           ca.vertcat(*rows.upper)])
+        hessian = self._hessian(z)
+        solver = self.params.solver
+        with _quiet_stdout():
+            conic = ca.conic(f"swarm_qp{type(form).__name__.lower()}", solver,
+                             {"h": hessian.sparsity(), "a": amat.sparsity()},
+                             _solver_options(solver))
+        return Formulation(form, z, rows, hessian, data, conic)
+
+    def flat_function(self, f: Formulation) -> ca.Function:
+        """The formulation with one flat input and one flat output vector (`OutputLayout`),
+        for the zero-copy buffer call."""
+        flat_in = ca.MX.sym("p", sum(self.sizes))
+        parts = ca.vertsplit(flat_in, [int(v) for v in np.cumsum([0, *self.sizes])])
+        return ca.Function("swarm_qp_flat", [flat_in], [ca.vertcat(*self._answer(f, parts))])
+
+    def named_function(self, f: Formulation) -> ca.Function:
+        """The formulation with named parameters and outputs (u, delta1, delta2, violation),
+        for callers who want to inspect it."""
+        mx_in = [ca.MX.sym(n, s.sparsity()) for n, s in zip(self.names, self.symbols, strict=True)]
+        answer = self._answer(f, mx_in)
+        return ca.Function("swarm_qp", mx_in, [answer.u, answer.delta1, answer.delta2,
+                                               answer.violation],
+                           self.names, ["u", "delta1", "delta2", "violation"])
+
+    def _rows(self, form: Form, z: Decision) -> Rows:
+        r = self.robots
+        x, w, off, box, hp, el = self.symbols[:6]
+        rows = Rows(z)
+        speed_polygon(rows, r, self.params)
+        if form.has_clfs:
+            centroid_clf(rows, form, x, w, r)
+            formation_clfs(rows, form, x, off, self.formation_pairs,
+                            self.params.formation_tolerance / (2.0 if self.local else 1.0))
+        if self.local:
+            collision_cbfs_local(rows, form, x, self.symbols[6], self.slots, r)
+        else:
+            collision_cbfs(rows, form, x, r)
+        free_space_cbfs(rows, form, x, box, hp, el, r)
+        return rows
+
+    def _hessian(self, z: Decision) -> ca.DM:
+        """H of the cost (conic minimises 1/2 z'Hz; the paper writes z'Hz)."""
+        p = self.params
+        diagonal = z.per_column(2.0 * p.input_weight, {"delta1": 2.0 * p.delta1_weight,
+                                                       "delta2": 2.0 * p.delta2_weight})
+        return ca.DM(ca.Sparsity.diag(len(diagonal)), diagonal)
+
+    def _bounds(self, f: Formulation) -> tuple[list[float], list[float], list[float]]:
+        """Linear cost Q and the bounds of z: |u| components within max_speed, delta1 <= 0
+        under the certificate (else free), 0 <= delta2 <= max_barrier_rate."""
+        p, z, inf = self.params, f.z, ca.inf
+        certified = isinstance(f.form, SplitForm) and f.form.certified
+        q = z.per_column(0.0, {"delta1": p.slack_weight, "delta2": 0.0})
+        lbx = z.per_column(-p.max_speed, {"delta1": -inf, "delta2": 0.0})
+        ubx = z.per_column(p.max_speed, {"delta1": 0.0 if certified else inf,
+                                         "delta2": p.max_barrier_rate})
+        return q, lbx, ubx
+
+    def _answer(self, f: Formulation, args: list[ca.MX]) -> Answer:
+        """The solver's answer at parameters `args`, as MX."""
+        p = self.params
+        q, lbx, ubx = self._bounds(f)
+        g: ca.MX = ca.MX(ca.DM(q))
+        if not f.form.has_clfs:  # min |u - u_ref|^2
+            g = -2.0 * p.input_weight * reference_velocity(args[0], args[1], args[2],
+                                                           self.robots, p)
+        a_mx, lba_mx, uba_mx = f.data(*args)
+        z = f.conic(h=f.hessian, g=g, a=a_mx, lba=lba_mx, uba=uba_mx,
+                    lbx=ca.DM(lbx), ubx=ca.DM(ubx))["x"]
+        violation = _violation(f.rows, z, a_mx, uba_mx, lbx, ubx)
+        u = z[f.z.velocities]
+        peak_speed2 = ca.mmax(ca.sum1(ca.reshape(u, 2, self.robots) ** 2))
+        slack = {name: z[col] for name, col in f.z.slack.items()}
+        delta2 = slack.get("delta2", ca.MX(p.max_barrier_rate))  # else the fixed rate
+        if "delta1" not in slack:  # the fallback: no CLF, no certificate
+            return Answer(u, ca.MX(math.nan), delta2, violation, peak_speed2, ca.MX(math.inf))
+        return Answer(u, slack["delta1"], delta2, violation, peak_speed2, slack["delta1"])
+
+
+def _violation(rows: Rows, z: ca.MX, a: ca.MX, uba: ca.MX, lbx: list[float],
+               ubx: list[float]) -> ca.MX:
+    """The largest constraint violation of `z`, each scaled by 1 + |bound|."""
+    az = ca.mtimes(a, z)
+    # every row is either  A z <= uba  (lba = -inf) or  A z >= 0  (uba = +inf); only the
+    # finite sides enter the check (inf / inf would be nan, and mmax skips nan)
+    upper, lower = rows.upper_rows(), rows.lower_rows()
+    checks = [(az[upper] - uba[upper]) / (1.0 + ca.fabs(uba[upper]))]
+    if lower:
+        checks.append(-az[lower])
+    for k, (lo, hi) in enumerate(zip(lbx, ubx, strict=True)):
+        if math.isfinite(lo):
+            checks.append((lo - z[k]) / (1.0 + abs(lo)))
+        if math.isfinite(hi):
+            checks.append((z[k] - hi) / (1.0 + abs(hi)))
+    return ca.mmax(ca.vertcat(*checks))
+
+
+class QpInputs:
+    """The QP's parameters in one flat buffer, which every compiled formulation reads without
+    a copy, and a named view of it per parameter (in `QpBuilder.names` order); slots no step
+    fills stay inactive."""
+
+    def __init__(self, builder: QpBuilder) -> None:
+        self.buffer = np.zeros(sum(builder.sizes))
+        ends = np.cumsum(builder.sizes)
+        views = {name: self.buffer[end - size:end]
+                 for name, size, end in zip(builder.names, builder.sizes, ends, strict=True)}
+        self.x, self.waypoint, self.offsets = views["x"], views["w"], views["offsets"]
+        self.box, self.halfplanes, self.ellipses = (views["box"], views["halfplanes"],
+                                                    views["ellipses"])
+        self.pair_select = views.get("pair_select")
+        self.box[:] = NO_BOX
+        fill_slots(self.halfplanes, None, 3, INACTIVE_HALFPLANE)
+        fill_slots(self.ellipses, None, 6, INACTIVE_ELLIPSE)
+
+
+# --- solving: one call per control step ------------------------------------------------------
+
+class _Compiled:
+    """One formulation's flat Function bound to the shared input buffer and its own output
+    vector (`OutputLayout`), through casadi's zero-copy buffer."""
+
+    def __init__(self, function: ca.Function, inputs: QpInputs, layout: OutputLayout,
+                 solver: str) -> None:
         self.function = function
-        self.out = np.zeros(nu + 5)
-        self._in = inputs
-        self._nu = nu
+        self.out = np.zeros(layout.size)
+        self._inputs = inputs
         self._solver = solver
         self.renew()
 
@@ -707,15 +938,16 @@ class _Compiled:
         """(Re)allocate solver memory; one warm-up call absorbs qpOASES' banner."""
         buf, ev = self.function.buffer()
         # casadi's stub asks for the byte size, which its SWIG wrapper takes from the buffer
-        buf.set_arg(0, memoryview(self._in))  # type: ignore[call-arg, arg-type]
+        buf.set_arg(0, memoryview(self._inputs.buffer))  # type: ignore[call-arg, arg-type]
         buf.set_res(0, memoryview(self.out))  # type: ignore[call-arg, arg-type]
         self._buf, self._eval = buf, ev
         if self._solver == "qpoases":
-            saved = self._in.copy()
-            self._in[:self._nu] = np.arange(self._nu) * 10.0  # x first: a harmless problem
+            saved = self._inputs.buffer.copy()
+            x = self._inputs.x
+            x[:] = np.arange(x.size) * 10.0  # robots 10 m apart: a harmless problem
             with _quiet_stdout():
                 ev()
-            self._in[:] = saved
+            self._inputs.buffer[:] = saved
 
     def run(self) -> str | None:
         """Evaluate at the current inputs; None on success, else the solver's status."""
@@ -728,7 +960,8 @@ class _Compiled:
 
 
 class FormationQp:
-    """The refinement QP for one swarm, built once; ``solve`` is called every control step.
+    """The refinement QP for one swarm, built once (`QpBuilder`); ``solve`` is called every
+    control step.
 
     ``params.clf`` picks the formulation ("split" or "paper", see docs/refinement.md); when
     it fails, the safety fallback (speed and barrier rows only, pulled towards the target)
@@ -736,192 +969,39 @@ class FormationQp:
 
     Attributes: params, function (the casadi Function (x, w, offsets, box, halfplanes,
     ellipses[, pair_select]) -> (u, delta1, delta2, violation) of the chosen formulation),
+    flat_function (the same with one flat input and output), data_function, constraint_count,
     calls, fallbacks, failures (stops).
     """
 
     def __init__(self, params: QpParams) -> None:
         params.validate()
         self.params = params
-        r = params.robots
-        self._r = r
-        self._form_pairs = formation_pairs(r, params.pairs)
-        self._local = params.pairs == "local" and r > 1
-        all_pairs = [(i, j) for i in range(r) for j in range(i + 1, r)]
-        if self._local:
-            slots = params.local_pairs if params.local_pairs is not None else 3 * r
-            self._slots = min(slots, len(all_pairs))
-        else:
-            self._slots = len(all_pairs)
-        self._iu, self._ju = np.triu_indices(r, 1)
-        symbols, names = self._symbols()
-        self._sizes = [s.numel() for s in symbols]
-        self._in = np.zeros(sum(self._sizes))
-        views, start = [], 0
-        for size in self._sizes:
-            views.append(self._in[start:start + size])
-            start += size
-        self._x, self._w, self._f, self._box, self._hp, self._el = views[:6]
-        self._sel = views[6] if self._local else None
-        self._box[:] = NO_BOX
-        self._fill_slots(self._hp, None, 3, INACTIVE_HALFPLANE)
-        self._fill_slots(self._el, None, 6, INACTIVE_ELLIPSE)
-        forms = stages(params)
-        self._stages = [self._compile(form, symbols, names, main=k == 0)
-                        for k, form in enumerate(forms)]
-        self._symbols_names = (symbols, names)
+        self._builder = QpBuilder(params)
+        self._inputs = QpInputs(self._builder)
+        self._outputs = OutputLayout.for_robots(params.robots)
+        self._pairs = np.triu_indices(params.robots, 1)
+        formulations = [self._builder.formulation(form) for form in stages(params)]
+        self._stages = [self._compile(f) for f in formulations]
+        main = formulations[0]
+        self.function = self._builder.named_function(main)
+        self.flat_function = self._stages[0].function
+        self.data_function = main.data
+        self.constraint_count = main.rows.count
         self._safety: _Compiled | None = None
         self.calls = 0
         self.fallbacks = 0
         self.failures = 0
 
-    # -- construction -------------------------------------------------------------------
-    def _symbols(self) -> tuple[list[ca.SX], list[str]]:
-        """The QP's parameters: state, waypoint, offsets, box, slots (and pair selection)."""
-        p, nu = self.params, 2 * self._r
-        symbols = [ca.SX.sym("x", nu), ca.SX.sym("w", 2), ca.SX.sym("offsets", nu),
-                   ca.SX.sym("box", 5), ca.SX.sym("halfplanes", 3 * p.halfplanes),
-                   ca.SX.sym("ellipses", 6 * p.ellipses)]
-        names = ["x", "w", "offsets", "box", "halfplanes", "ellipses"]
-        if self._local:
-            symbols.append(ca.SX.sym("pair_select", self._slots * self._r))
-            names.append("pair_select")
-        return symbols, names
+    def _compile(self, f: Formulation) -> _Compiled:
+        return _Compiled(self._builder.flat_function(f), self._inputs, self._outputs,
+                         self.params.solver)
 
-    def _rows(self, form: Form, symbols: list[ca.SX]) -> Rows:
-        r = self._r
-        x, w, off, box, hp, el = symbols[:6]
-        rows = Rows(2 * r, form.slacks)
-        speed_polygon(rows, r, self.params)
-        if form.has_clfs:
-            centroid_clf(rows, form, x, w, r)
-            formation_clfs(rows, form, x, off, self._form_pairs,
-                            self.params.formation_tolerance / (2.0 if self._local else 1.0))
-        if self._local:
-            collision_cbfs_local(rows, form, x, symbols[6], self._slots, r)
-        else:
-            collision_cbfs(rows, form, x, r)
-        free_space_cbfs(rows, form, x, box, hp, el, r)
-        return rows
-
-    def _compile(self, form: Form, symbols: list[ca.SX], names: list[str],
-                 main: bool = False) -> _Compiled:
-        p = self.params
-        rows = self._rows(form, symbols)
-        amat = rows.matrix()
-        data = ca.Function("swarm_qp_data", symbols, [amat, ca.vertcat(*rows.lower),
-                                                      ca.vertcat(*rows.upper)])
-        with _quiet_stdout():
-            conic = ca.conic(f"swarm_qp{type(form).__name__.lower()}", p.solver,
-                             {"h": self._hessian(form).sparsity(), "a": amat.sparsity()},
-                             _solver_options(p.solver))
-        # the same QP with one flat input and one flat output, for the zero-copy buffer call
-        flat_in = ca.MX.sym("p", sum(self._sizes))
-        parts = ca.vertsplit(flat_in, [int(v) for v in np.cumsum([0, *self._sizes])])
-        flat = ca.Function("swarm_qp_flat", [flat_in], [ca.vertcat(*self._solution(
-            form, conic, data, rows, parts))])
-        if main:
-            self.data_function = data
-            self.constraint_count = rows.count
-            mx_in = [ca.MX.sym(n, s.sparsity()) for n, s in zip(names, symbols, strict=True)]
-            self.function = ca.Function(
-                "swarm_qp", mx_in, list(self._solution(form, conic, data, rows, mx_in)[:4]),
-                names, ["u", "delta1", "delta2", "violation"])
-            self.flat_function = flat
-        return _Compiled(flat, self._in, 2 * self._r, p.solver)
-
-    def _hessian(self, form: Form) -> ca.DM:
-        """H of the cost (conic minimises 1/2 z'Hz; the paper writes z'Hz)."""
-        p, nu = self.params, 2 * self._r
-        slack = {"delta1": p.delta1_weight, "delta2": p.delta2_weight}
-        hdiag = [2.0 * p.input_weight] * nu + [2.0 * slack[s] for s in form.slacks]
-        return ca.DM(ca.Sparsity.diag(len(hdiag)), hdiag)
-
-    def _bounds(self, form: Form) -> tuple[list[float], list[float], list[float]]:
-        """Linear cost and variable bounds of the slacks (after the 2r velocity entries)."""
-        p, inf = self.params, ca.inf
-        certified = isinstance(form, SplitForm) and form.certified
-        table = {"delta1": (p.slack_weight, -inf, 0.0 if certified else inf),
-                 "delta2": (0.0, 0.0, p.max_barrier_rate)}
-        nu = 2 * self._r
-        q = [0.0] * nu + [table[s][0] for s in form.slacks]
-        lbx = [-p.max_speed] * nu + [table[s][1] for s in form.slacks]
-        ubx = [p.max_speed] * nu + [table[s][2] for s in form.slacks]
-        return q, lbx, ubx
-
-    def _solution(self, form: Form, conic: ca.Function, data: ca.Function, rows: Rows,
-                  args: list[ca.MX]) -> tuple[ca.MX, ...]:
-        """(u, delta1, delta2, violation, max |u_i|^2, delta1 or inf) at `args`, as MX."""
-        p, nu = self.params, 2 * self._r
-        q, lbx, ubx = self._bounds(form)
-        g: ca.MX = ca.MX(ca.DM(q))
-        if not form.has_clfs:  # min |u - u_ref|^2
-            g = -2.0 * p.input_weight * reference_velocity(args[0], args[1], args[2], self._r, p)
-        a_mx, lba_mx, uba_mx = data(*args)
-        z = conic(h=self._hessian(form), g=g, a=a_mx, lba=lba_mx, uba=uba_mx,
-                  lbx=ca.DM(lbx), ubx=ca.DM(ubx))["x"]
-        az = ca.mtimes(a_mx, z)
-        # every row is either  A z <= uba  (lba = -inf) or  A z >= 0  (uba = +inf); only the
-        # finite sides enter the check (inf / inf would be nan, and mmax skips nan)
-        upper, lower = rows.upper_rows(), rows.lower_rows()
-        checks = [(az[upper] - uba_mx[upper]) / (1.0 + ca.fabs(uba_mx[upper]))]
-        if lower:
-            checks.append(-az[lower])
-        for k, (lo, hi) in enumerate(zip(lbx, ubx, strict=True)):
-            if math.isfinite(lo):
-                checks.append((lo - z[k]) / (1.0 + abs(lo)))
-            if math.isfinite(hi):
-                checks.append((z[k] - hi) / (1.0 + abs(hi)))
-        viol = ca.mmax(ca.vertcat(*checks))
-        umax2 = ca.mmax(ca.sum1(ca.reshape(z[:nu], 2, self._r) ** 2))
-        slack = {name: z[col] for name, col in rows.slack.items()}
-        delta2 = slack.get("delta2", ca.MX(p.max_barrier_rate))  # else the fixed rate
-        if "delta1" not in slack:  # the fallback: no CLF, no certificate
-            return z[:nu], ca.MX(math.nan), delta2, viol, umax2, ca.MX(math.inf)
-        return z[:nu], slack["delta1"], delta2, viol, umax2, slack["delta1"]
-
-    # -- solving ------------------------------------------------------------------------
-    def _select_pairs(self, x: np.ndarray) -> int:
-        """Local mode: put every pair closer than collision_radius into a collision slot.
-
-        Returns the number of such pairs; when it exceeds the slot count nothing is written
-        and the caller reports a failure (a dropped close pair could collide)."""
-        r = self._r
-        d2 = np.sum((x[self._iu] - x[self._ju]) ** 2, axis=1)
-        idx = np.flatnonzero(d2 <= self.params.collision_radius ** 2)
-        if idx.size > self._slots:
-            return int(idx.size)
-        sel = self._sel
-        assert sel is not None
-        sel[:] = 0.0
-        base = np.arange(idx.size) * r
-        sel[base + self._iu[idx]] = 1.0
-        sel[base + self._ju[idx]] = -1.0
-        return int(idx.size)
-
-    def _load(self, positions: np.ndarray, waypoint: Sequence[float], offsets: np.ndarray,
-              free_box: Sequence[float] | None, halfplanes: Sequence[Sequence[float]] | None,
-              ellipses: Sequence[Sequence[float]] | None) -> str | None:
-        """Write the inputs into the shared buffer; a reason not to solve, or None."""
-        self._x[:] = np.asarray(positions, dtype=float).reshape(self._x.shape)
-        self._w[:] = np.asarray(waypoint, dtype=float).reshape(2)
-        self._f[:] = np.asarray(offsets, dtype=float).reshape(self._f.shape)
-        if free_box is None:
-            self._box[:] = NO_BOX
-        else:
-            self._box[:4] = np.asarray(free_box, dtype=float).reshape(4)
-            self._box[4] = 1.0
-        if self._hp.size or halfplanes:
-            self._fill_slots(self._hp, halfplanes, 3, INACTIVE_HALFPLANE)
-        if self._el.size or ellipses:
-            self._fill_slots(self._el, ellipses, 6, INACTIVE_ELLIPSE)
-        if not math.isfinite(float(self._in.sum())):
-            return "non-finite input"
-        if self._local:
-            needed = self._select_pairs(self._x.reshape(-1, 2))
-            if needed > self._slots:
-                return f"local pairs exhausted: {needed} pairs within local_radius, " \
-                       f"{self._slots} slots"
-        return None
+    def fallback(self) -> _Compiled:
+        """The safety fallback, compiled the first time it is needed (about as long as the QP
+        itself took to build; the default rows need it only on numerical trouble)."""
+        if self._safety is None:
+            self._safety = self._compile(self._builder.formulation(SafetyForm(self.params)))
+        return self._safety
 
     def solve(self, positions: np.ndarray, waypoint: Sequence[float], offsets: np.ndarray,
               free_box: Sequence[float] | None = None,
@@ -947,15 +1027,54 @@ class FormationQp:
                 return self._result(safety, fallback=True, status=f"fallback: {status}")
         except Exception as exc:  # noqa: BLE001 - the controller must never crash here
             return self._fail(f"error: {type(exc).__name__}: {exc}", math.nan)
-        return self._fail(f"{status}; fallback {fallback}", float(safety.out[-3]))
+        return self._fail(f"{status}; fallback {fallback}",
+                          float(safety.out[self._outputs.violation]))
 
-    def fallback(self) -> _Compiled:
-        """The safety fallback, compiled the first time it is needed (about as long as the QP
-        itself took to build; the default rows need it only on numerical trouble)."""
-        if self._safety is None:
-            self._safety = self._compile(SafetyForm(self.params), *self._symbols_names)
-        return self._safety
+    # -- filling the parameters ----------------------------------------------------------
+    def _load(self, positions: np.ndarray, waypoint: Sequence[float], offsets: np.ndarray,
+              free_box: Sequence[float] | None, halfplanes: Sequence[Sequence[float]] | None,
+              ellipses: Sequence[Sequence[float]] | None) -> str | None:
+        """Write the inputs into the shared buffer; a reason not to solve, or None."""
+        inputs = self._inputs
+        inputs.x[:] = np.asarray(positions, dtype=float).reshape(inputs.x.shape)
+        inputs.waypoint[:] = np.asarray(waypoint, dtype=float).reshape(2)
+        inputs.offsets[:] = np.asarray(offsets, dtype=float).reshape(inputs.offsets.shape)
+        if free_box is None:
+            inputs.box[:] = NO_BOX
+        else:
+            inputs.box[:4] = np.asarray(free_box, dtype=float).reshape(4)
+            inputs.box[4] = 1.0
+        if inputs.halfplanes.size or halfplanes:
+            fill_slots(inputs.halfplanes, halfplanes, 3, INACTIVE_HALFPLANE)
+        if inputs.ellipses.size or ellipses:
+            fill_slots(inputs.ellipses, ellipses, 6, INACTIVE_ELLIPSE)
+        if not math.isfinite(float(inputs.buffer.sum())):
+            return "non-finite input"
+        if inputs.pair_select is not None:
+            slots = self._builder.slots
+            needed = self._select_pairs(inputs.x.reshape(-1, 2), inputs.pair_select)
+            if needed > slots:
+                return f"local pairs exhausted: {needed} pairs within local_radius, " \
+                       f"{slots} slots"
+        return None
 
+    def _select_pairs(self, x: np.ndarray, select: np.ndarray) -> int:
+        """Local mode: put every pair closer than collision_radius into a collision slot.
+
+        Returns the number of such pairs; when it exceeds the slot count nothing is written
+        and the caller reports a failure (a dropped close pair could collide)."""
+        i, j = self._pairs
+        d2 = np.sum((x[i] - x[j]) ** 2, axis=1)
+        close = np.flatnonzero(d2 <= self.params.collision_radius ** 2)
+        if close.size > self._builder.slots:
+            return int(close.size)
+        select[:] = 0.0
+        base = np.arange(close.size) * self.params.robots
+        select[base + i[close]] = 1.0
+        select[base + j[close]] = -1.0
+        return int(close.size)
+
+    # -- solving and reading the outputs --------------------------------------------------
     def _attempt(self, qp: _Compiled) -> str | None:
         """Solve one formulation; None when its answer is valid, else why not."""
         status = qp.run()
@@ -963,45 +1082,39 @@ class FormationQp:
             if self.params.solver == "qpoases":
                 qp.renew()  # a failed hot start can poison the next one
             return status
-        out = qp.out
-        if not np.isfinite(out[:-5]).all() or not math.isfinite(out[-3]):
+        out, at = qp.out, self._outputs
+        violation = float(out[at.violation])
+        if not np.isfinite(out[at.velocities]).all() or not math.isfinite(violation):
             return "solver: non-finite solution"
-        if out[-3] > self.params.tolerance:
-            return f"solver: constraint violation {out[-3]:.2e}"
+        if violation > self.params.tolerance:
+            return f"solver: constraint violation {violation:.2e}"
         return None
 
     def _result(self, qp: _Compiled, *, fallback: bool, status: str = "ok") -> QpResult:
-        n = 2 * self._r
-        d1, d2, violation, umax2, premise = (float(v) for v in qp.out[n:])
-        u = qp.out[:n].reshape(-1, 2).copy()
+        out, at = qp.out, self._outputs
+        u = out[at.velocities].reshape(-1, 2).copy()
         vmax = self.params.max_speed
-        if umax2 > vmax * vmax:  # tiny polygon/rounding excess: scale those rows onto the disc
+        if out[at.peak_speed2] > vmax * vmax:  # tiny polygon/rounding excess: onto the disc
             norm2 = u[:, 0] ** 2 + u[:, 1] ** 2
             over = norm2 > vmax * vmax
             u[over] *= (vmax * (1.0 - 1e-12) / np.sqrt(norm2[over]))[:, None]
-        certified = not fallback and premise <= self.params.tolerance  # delta1 <= 0
-        return QpResult(u, d1, d2, True, status, violation, certified, fallback)
-
-    @staticmethod
-    def _fill_slots(target: np.ndarray, rows: Sequence[Sequence[float]] | None, width: int,
-                    inactive: tuple[float, ...]) -> None:
-        slots = target.size // width
-        given = 0 if rows is None else len(rows)
-        if given > slots:
-            raise ValueError(f"{given} slots given, QP has {slots}")
-        if given:
-            target[:given * width] = np.asarray(rows, dtype=float).reshape(-1)
-        for k in range(given, slots):
-            target[k * width:(k + 1) * width] = inactive
+        certified = not fallback and float(out[at.premise]) <= self.params.tolerance  # delta1<=0
+        return QpResult(u, float(out[at.delta1]), float(out[at.delta2]), True, status,
+                        float(out[at.violation]), certified, fallback)
 
     def _fail(self, status: str, violation: float) -> QpResult:
         self.failures += 1
-        return QpResult(np.zeros((self._r, 2)), math.nan, math.nan, False, status, violation)
+        return QpResult(np.zeros((self.params.robots, 2)), math.nan, math.nan, False, status,
+                        violation)
 
 # --- swarmspec/controller/program.py (verbatim) -------------------------------------------------
 
 NOT_ADMISSIBLE = -1
 """Where the strategy leads for inputs that break a safety assumption."""
+
+OBSTACLE_REGION = "obstacle"
+"""The mission's built-in region holding every `#` cell of its map: the controller reads the
+workspace's obstacles from it."""
 
 ENTERED, NEW = 0, 1
 """What a choice tests: the inputs its node was entered with, or the new inputs."""
@@ -1168,22 +1281,26 @@ class Workspace:
         return (x0 + radius, y0 + radius, x1 - radius, y1 - radius)
 
 
+# -- references: a node (>= 0), NOT_ADMISSIBLE, or choice k written as -2 - k ------------
+# The encoding is data in every generated module's tables; these two functions are the only
+# code that writes and reads it.
 def choice_ref(index: int) -> int:
     """The reference to choice `index`: references below NOT_ADMISSIBLE are choices."""
     return NOT_ADMISSIBLE - 1 - index
 
 
-def choice_index(ref: int) -> int:
-    """The choice a reference below NOT_ADMISSIBLE points to (the inverse of choice_ref)."""
-    return NOT_ADMISSIBLE - 1 - ref
+def choice_index(ref: int) -> int | None:
+    """The choice `ref` stands for (the inverse of choice_ref), or None when it is a node or
+    NOT_ADMISSIBLE."""
+    return NOT_ADMISSIBLE - 1 - ref if ref < NOT_ADMISSIBLE else None
 
 
 def follow(choices: tuple[Choice, ...], ref: int, entered: Valuation | None,
            valuation: Valuation) -> int:
     """The node a reference leads to (or NOT_ADMISSIBLE), reading the inputs each choice
     on the way tests."""
-    while ref < NOT_ADMISSIBLE:
-        k, when, children = choices[choice_index(ref)]
+    while (index := choice_index(ref)) is not None:
+        k, when, children = choices[index]
         source = valuation if when == NEW or entered is None else entered
         ref = children[source[k]]
     return ref
@@ -1198,12 +1315,13 @@ def admissible(choices: tuple[Choice, ...], ref: int, entered: Valuation | None,
     def walk(ref: int, fixed: dict[int, int]) -> None:
         if ref == NOT_ADMISSIBLE:
             return
-        if ref > NOT_ADMISSIBLE:
+        index = choice_index(ref)
+        if index is None:  # a node: every input not fixed on the way may take any value
             free = [range(len(d)) if k not in fixed else (fixed[k],)
                     for k, d in enumerate(domains)]
             found.extend(itertools.product(*free))
             return
-        k, when, children = choices[choice_index(ref)]
+        k, when, children = choices[index]
         if when == ENTERED and entered is not None:
             walk(children[entered[k]], fixed)
             return
@@ -1243,6 +1361,24 @@ class Program:
     start_formation: int
     qp: Mapping[str, Any]
     """Keyword arguments of `QpParams`."""
+
+    @classmethod
+    def from_mission(cls, mission: Mapping[str, Any], *, outputs: tuple[tuple[int, int, int], ...],
+                     moves: tuple[int, ...], choices: tuple[Choice, ...],
+                     starts: tuple[tuple[int, int, int], ...]) -> Self:
+        """The program of a generated module: its `MISSION` dict (the controller contract's)
+        and the strategy tables, which number formations and inputs in MISSION's order."""
+        columns, rows, cell_size = mission["grid"]
+        formations, inputs, start = mission["formations"], mission["inputs"], mission["start"]
+        obstacles = frozenset(_cells(mission["regions"][OBSTACLE_REGION]))
+        names = tuple(formations)
+        return cls(name=mission["name"], workspace=Workspace(columns, rows, cell_size, obstacles),
+                   formation_names=names,
+                   formation_offsets=tuple(tuple(map(tuple, f)) for f in formations.values()),
+                   input_names=tuple(inputs), input_domains=tuple(map(tuple, inputs.values())),
+                   outputs=outputs, moves=moves, choices=choices, starts=starts,
+                   start_cells=_cells(start["cells"]),
+                   start_formation=names.index(start["formation"]), qp=mission["params"])
 
     def offsets(self, formation: str) -> np.ndarray:
         return np.asarray(self.formation_offsets[self.formation_names.index(formation)],
@@ -1298,6 +1434,11 @@ class Program:
         """(column, row, index into `valuations`, node) for every admissible start."""
         return tuple((c, r, v, node) for c, r, _ in self.starts
                      for v, node in _enumerate_nodes(self, (c, r)))
+
+
+def _cells(pairs: Iterable[Sequence[int]]) -> tuple[Cell, ...]:
+    """Cells from the [column, row] lists of a `MISSION` dict."""
+    return tuple((c, r) for c, r in pairs)
 
 
 def _enumerate_nodes(program: Program, cell: Cell) -> Iterator[tuple[int, int]]:
@@ -1416,11 +1557,11 @@ def _linear_sum_assignment() -> Callable[[np.ndarray], tuple[np.ndarray, np.ndar
                 loader.exec_module(module)
                 found = getattr(module, "linear_sum_assignment", None)
                 if callable(found):
-                    return found  # type: ignore[no-any-return]
+                    return found  # type: ignore[no-any-return]  # an extension attribute
                 break
     from scipy.optimize import linear_sum_assignment
 
-    return linear_sum_assignment  # type: ignore[no-any-return]
+    return linear_sum_assignment  # type: ignore[no-any-return]  # scipy has no stubs
 
 
 def inside(x: np.ndarray, box: Box | None) -> bool:
@@ -1723,26 +1864,8 @@ class SwarmController:
 
 # --- this mission ---------------------------------------------------------------------------
 
-PROGRAM = Program(
-    name="paper_case",
-    workspace=Workspace(
-        columns=5,
-        rows=5,
-        cell_size=1.0,
-        obstacles=frozenset(OBSTACLES),
-    ),
-    formation_names=FORMATION_NAMES,
-    formation_offsets=FORMATION_OFFSETS,
-    input_names=INPUT_NAMES,
-    input_domains=INPUT_DOMAINS,
-    outputs=OUTPUTS,
-    moves=MOVES,
-    choices=CHOICES,
-    starts=STARTS,
-    start_cells=((0, 0),),
-    start_formation=1,
-    qp=MISSION["params"],
-)
+PROGRAM = Program.from_mission(MISSION, outputs=OUTPUTS, moves=MOVES, choices=CHOICES,
+                               starts=STARTS)
 
 
 class Controller(SwarmController):
@@ -1750,5 +1873,5 @@ class Controller(SwarmController):
     (e.g. ``solver=`` one of "daqp", "qpoases", "proxqp") or set
     ``on_assumption_violation="hold"``."""
 
-    def __init__(self, **overrides: object) -> None:
-        super().__init__(PROGRAM, **overrides)
+    def __init__(self, *, on_assumption_violation: str = "raise", **overrides: object) -> None:
+        super().__init__(PROGRAM, on_assumption_violation=on_assumption_violation, **overrides)
