@@ -9,6 +9,17 @@ Standard library only, and nothing from swarmspec: every module may import it.
 MAX_FILE_BYTES = 4 * 1024 * 1024
 """Largest mission read from a file or analysed as text (E009, exit code 2 for a file)."""
 
+MAX_LSP_MESSAGE_BYTES = 6 * MAX_FILE_BYTES + 64 * 1024
+"""Largest Content-Length the language server accepts: a `didOpen` or `didChange` carries a
+whole document as a JSON string, where a byte may take up to 6 (a control character is
+escaped as `\\u0001`; a non-ASCII character, 2 to 4 bytes in UTF-8, takes 6 or 12 as
+`\\uXXXX` escapes, never more than 6 per byte it had), plus the envelope. Anything larger is
+refused with a ParseError before a byte of it is buffered (a Content-Length of 5e9 was read
+into memory at once, and killed the server)."""
+
+MAX_LSP_HEADER_BYTES = 8 * 1024
+"""Longest header block (the lines before a message's body) the language server buffers."""
+
 MAX_READ_WAIT = 10.0
 """Seconds a pipe, FIFO or device may take to send a whole mission before it is refused."""
 

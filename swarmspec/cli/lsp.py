@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from swarmspec.cli.common import EXIT_OK, add_command
+from swarmspec.cli.common import add_command
 
 
 def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -18,5 +18,4 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
 def run(args: argparse.Namespace) -> int:
     from swarmspec.lsp.server import serve
 
-    serve()
-    return EXIT_OK
+    return serve()

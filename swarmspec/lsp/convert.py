@@ -54,10 +54,19 @@ class Positions:
         return types.Location(self.uri, self.range(span))
 
     def point(self, position: types.Position) -> tuple[int, int]:
-        """A protocol position as a 1-based line and character column."""
+        """A protocol position as a 1-based line and character column, clamped into the
+        document: past the end of a line is its end, past the last line the document's end."""
+        if not self.lines:
+            return 1, 1
         if position.line >= len(self.lines):
-            return position.line + 1, 1
-        server = self.codec.position_from_client_units(self.lines, position)
+            return len(self.lines), len(self.lines[-1]) + 1
+        text = self.lines[position.line]
+        if text.isascii():
+            return position.line + 1, min(position.character, len(text)) + 1
+        # a copy, clamped: the codec would move a character past the end to before the last
+        units = min(position.character, self.codec.client_num_units(text))
+        server = self.codec.position_from_client_units(
+            self.lines, types.Position(position.line, units))
         return server.line + 1, server.character + 1
 
 

@@ -1,5 +1,6 @@
 """The language server: pygls over stdio, each request answered by its feature module.
 
+`transport` reads the frames and answers every request, even one that does not fit.
 Documents are synchronised in full (the server's text is exactly the editor's, whatever
 characters it holds, so edits it sends back land where they should); `schedule.Scheduler`
 analyses each version and publishes its diagnostics.
@@ -23,6 +24,7 @@ from swarmspec.lsp import actions, checks, completion, hover, navigation, symbol
 from swarmspec.lsp.analysis import Analysis
 from swarmspec.lsp.convert import Positions, diagnostic
 from swarmspec.lsp.schedule import Scheduler
+from swarmspec.lsp.transport import SwarmProtocol, serve_stdio
 from swarmspec.mission import Mission
 
 
@@ -31,7 +33,8 @@ class SwarmServer(LanguageServer):
 
     def __init__(self) -> None:
         super().__init__("swarmspec", __version__,
-                         text_document_sync_kind=types.TextDocumentSyncKind.Full)
+                         text_document_sync_kind=types.TextDocumentSyncKind.Full,
+                         protocol_cls=SwarmProtocol)
         self.scheduler = Scheduler(self._publish, self._log, self._text_of, self._name_of)
         self._dfts: tuple[Mission, dfts_mod.Dfts] | None = None
         self._tasks: set[asyncio.Task[Any]] = set()
@@ -213,10 +216,11 @@ async def on_code_action(ls: SwarmServer,
                                at.point(params.range.end), at)
 
 
-def serve() -> None:
-    """Serve over stdin/stdout until the client says exit."""
+def serve() -> int:
+    """Serve over stdin/stdout until the client says exit; the process's exit code (1 for an
+    `exit` without `shutdown` first, as the specification asks)."""
     logging.basicConfig(level=logging.WARNING)
     try:
-        SERVER.start_io()
+        return serve_stdio(SERVER)
     finally:
         SERVER.scheduler.save_checks.cancel_all()
