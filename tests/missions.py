@@ -225,3 +225,20 @@ start home line
 """
 """A 5 x 3 map whose middle column is a gate, with a bool input `open` and an enum `mode`:
 the declarations of the gate missions of several tests, which add their own clauses."""
+
+
+SMALL_MAP = """\
+mission m
+workspace 4 x 3 cell 1.0
+map
+  . . . G
+  . # # .
+  H . . .
+end
+legend
+  H = home
+  G = goal
+end
+"""
+"""A 4 x 3 map with a wall, `home` and `goal`: the head of the small missions of several
+tests, which add their own swarm, formations, inputs and clauses."""

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from missions import layout_free
+from missions import SMALL_MAP, layout_free
 
 from swarmspec import formula as fm
 from swarmspec.diagnostics import Span
@@ -131,18 +131,7 @@ def test_to_text_writes_chains_as_it_always_has() -> None:
                                 SPAN)) == "always a <-> m != v"
 
 
-MONITOR_MISSION = """\
-mission m
-workspace 4 x 3 cell 1.0
-map
-  . . . G
-  . # # .
-  H . . .
-end
-legend
-  H = home
-  G = goal
-end
+MONITOR_MISSION = SMALL_MAP + """\
 region zone = rect (1,0) .. (3,1)
 swarm
   robots 3

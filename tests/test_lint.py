@@ -5,22 +5,12 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+from missions import SMALL_MAP
 
 from swarmspec.diagnostics import Severity
 from swarmspec.frontend import lint, load, load_text
 
-BASE = """\
-mission m
-workspace 4 x 3 cell 1.0
-map
-  . . . G
-  . # # .
-  H . . .
-end
-legend
-  H = home
-  G = goal
-end
+BASE = SMALL_MAP + """\
 swarm
   robots 3
 end

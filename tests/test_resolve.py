@@ -5,6 +5,7 @@ from __future__ import annotations
 import re
 
 import pytest
+from missions import SMALL_MAP
 
 from swarmspec import formula as fm
 from swarmspec.diagnostics import Diagnostic, Severity
@@ -12,18 +13,7 @@ from swarmspec.frontend import load_text
 from swarmspec.frontend.resolve import CONTROL_PARAMS, MAX_DEFINE_DEPTH, SWARM_PARAMS, classify
 from swarmspec.mission import ClauseKind, Mission, QpParams
 
-BASE = """\
-mission m
-workspace 4 x 3 cell 1.0
-map
-  . . . G
-  . # # .
-  H . . .
-end
-legend
-  H = home
-  G = goal
-end
+BASE = SMALL_MAP + """\
 swarm
   robots 3
 end
