@@ -42,19 +42,21 @@ lint: venv
 	$(BIN)/lint-imports --no-cache
 	$(BIN)/mypy swarmspec tests
 
-# Refresh the lock on purpose, then `make venv` installs it; both files are replaced only
-# once both resolved, and what changed is printed. `make lock` keeps every pin that
-# pyproject.toml's ranges still allow (uv reads the old lock as its preferences) and adds
-# or drops what the ranges changed; `make lock UPGRADE=1` moves everything to the newest.
+# Refresh the lock on purpose, then `make venv` installs it. Both files are replaced only
+# once both resolved, and only if they changed; what changed is printed. `make lock` keeps
+# every pin that pyproject.toml's ranges still allow (uv reads the old lock as its
+# preferences) and adds or drops what the ranges changed; `make lock UPGRADE=1` moves
+# everything to the newest.
 lock: venv
-	cp $(BUILD_LOCK) $(BUILD_LOCK).new
-	cp $(LOCK) $(LOCK).new
-	$(UV_COMPILE) $(if $(UPGRADE),--upgrade) constraints.txt -o $(BUILD_LOCK).new
+	@trap 'rm -f $(BUILD_LOCK).new $(LOCK).new' EXIT; set -e; \
+	cp $(BUILD_LOCK) $(BUILD_LOCK).new; \
+	cp $(LOCK) $(LOCK).new; \
+	$(UV_COMPILE) $(if $(UPGRADE),--upgrade) constraints.txt -o $(BUILD_LOCK).new; \
 	$(UV_COMPILE) $(if $(UPGRADE),--upgrade) pyproject.toml $(LOCK_EXTRAS) -c constraints.txt \
-		--build-constraint constraints.txt -o $(LOCK).new
-	$(BIN)/python requirements/lockdiff.py $(BUILD_LOCK) $(BUILD_LOCK).new $(LOCK) $(LOCK).new
-	mv $(BUILD_LOCK).new $(BUILD_LOCK)
-	mv $(LOCK).new $(LOCK)
+		--build-constraint constraints.txt -o $(LOCK).new; \
+	$(BIN)/python requirements/lockdiff.py $(BUILD_LOCK) $(BUILD_LOCK).new $(LOCK) $(LOCK).new; \
+	cmp -s $(BUILD_LOCK).new $(BUILD_LOCK) || mv $(BUILD_LOCK).new $(BUILD_LOCK); \
+	cmp -s $(LOCK).new $(LOCK) || mv $(LOCK).new $(LOCK)
 
 # The npm packages of the VS Code extension and of its grammar test (tests/test_editors.py
 # installs them itself when they are missing): into editors/vscode/node_modules, ignored by git.
