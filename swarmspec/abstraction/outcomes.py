@@ -378,9 +378,7 @@ def _contents(entry: Path) -> tuple[int, list[Path], bool]:
             if not stat.S_ISREG(st.st_mode):
                 foreign = True  # a folder or a link: not something the store writes
             elif _temporary(item.name):
-                if now - st.st_mtime > STALE_SECONDS:
-                    with contextlib.suppress(OSError):
-                        os.unlink(item.path)
+                if _removed_if_stale(item.path, st, now):
                     continue
                 mine.append(Path(item.path))
             elif item.name == MARKER:
@@ -394,16 +392,24 @@ def _contents(entry: Path) -> tuple[int, list[Path], bool]:
     return size, [*mine, *([marker] if marker else [])], foreign
 
 
+def _removed_if_stale(path: str, st: os.stat_result, now: float) -> bool:
+    """Remove the temporary at `path` if it is older than `STALE_SECONDS` (its process died
+    before renaming it); whether it was."""
+    if now - st.st_mtime <= STALE_SECONDS:
+        return False
+    with contextlib.suppress(OSError):
+        os.unlink(path)
+    return True
+
+
 def _remove_stale_scans(where: Path) -> None:
     """Temporaries of `SCANS` in the store's own folder whose process died."""
     now = time.time()
     with os.scandir(where) as found:
         for item in found:
             if item.name.startswith(f".{SCANS}.") and _temporary(item.name) \
-                    and item.is_file(follow_symlinks=False) \
-                    and now - item.stat(follow_symlinks=False).st_mtime > STALE_SECONDS:
-                with contextlib.suppress(OSError):
-                    os.unlink(item.path)
+                    and item.is_file(follow_symlinks=False):
+                _removed_if_stale(item.path, item.stat(follow_symlinks=False), now)
 
 
 def _delete(entry: Path, mine: list[Path]) -> None:
