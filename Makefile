@@ -7,7 +7,7 @@ STAMP := $(VENV)/.installed
 # `make lock` writes them from pyproject.toml's ranges; nothing else resolves versions.
 LOCK := requirements/lock.txt
 BUILD_LOCK := requirements/build.txt
-LOCK_EXTRAS := --extra dev --extra tulip
+LOCK_EXTRAS := --extra dev --extra tulip --extra crazyflie
 UV_COMPILE = $(BIN)/uv pip compile --quiet --universal --generate-hashes --python-version 3.11 \
 	--custom-compile-command "make lock"
 
