@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from swarmspec.abstraction.outcomes import OutcomeStore, Stored
+from swarmspec.controller.params import QpParams
 from swarmspec.controller.program import Box, QpMode, State
 from swarmspec.controller.runtime import Refinement, inside, qp_mode
 from swarmspec.mission import Mission
@@ -167,8 +168,11 @@ class MoveChecker:
                                                         np.ndarray]] = {}
         """Per formation and list of starts (kept alive here, so its id stays its own):
         the starts' shapes (S, r, 2) and centroid offsets (S, 2)."""
-        # the shortcut is exact only where box rows have a fixed rate
-        self.shortcut = self.params.clf == "split"
+        # the shortcut is exact only where box rows have a fixed rate and the robots follow
+        # their commands at once, from exact positions
+        self.shortcut = (self.params.clf == "split" and self.params.velocity_lag <= 0
+                         and self.params.position_noise <= 0)
+        self.plant = Plant.declared(self.params)
 
     def box(self, a: State, b: State) -> Box:
         """The box the controller gives the QP for the move a -> b."""
@@ -241,7 +245,7 @@ class MoveChecker:
         if trace is not None and len(trace.x):
             shift = x0 - np.asarray(centre) - trace.x[0]
             result = _replay(trace, shift, *_relative_boxes(centre, old, new),
-                             self.params.max_barrier_rate)
+                             self.params.barrier_rate)
             if result is not None:
                 return result
         return self.simulate(x0, a, b, old, new).outcome
@@ -266,7 +270,7 @@ class MoveChecker:
 
     def simulate(self, x0: np.ndarray, a: State, b: State, old: Box | None,
                   new: Box | None) -> Trace:
-        """Run the move with the controller's code: x += DT u until it arrives."""
+        """Run the move with the controller's code: x, v one declared plant step (`Plant`) at a time until it arrives."""
         self.runs += 1
         ref = self.refinement
         ref.start(a, old)
@@ -276,11 +280,13 @@ class MoveChecker:
         modes = [0] * len(QpMode)
         arrived = handover = None
         stuck = False
-        for k in range(int(self.limit / DT + 1e-9) + 1):
+        plant = self.plant
+        v = np.zeros_like(x)
+        for k in range(int(self.limit / plant.step + 1e-9) + 1):
             if handover is None and ref.box == new:
                 handover = k
             if ref.reached(x):
-                arrived = k * DT
+                arrived = k * plant.step
                 break
             result = ref.command(x)
             if handover is None and ref.box == new:
@@ -288,10 +294,10 @@ class MoveChecker:
             modes[qp_mode(result)] += 1
             xs.append(x.copy())
             us.append(result.u)
-            if not result.ok or not np.abs(result.u).max() > STOPPED:
-                stuck = True  # u = k(x) = 0 keeps x where it is: it never arrives
+            if not result.ok or not plant.moving(v, result.u):
+                stuck = True  # u = k(x) = 0 at rest keeps x where it is: it never arrives
                 break
-            x = x + DT * result.u
+            x, v = plant.advance(x, v, result.u)
         distance = float(np.linalg.norm(np.mean(x0, axis=0) - ref.waypoint))
         outcome = Outcome(arrived, stuck, handover is not None or new is None, tuple(modes),
                           distance)
@@ -299,6 +305,35 @@ class MoveChecker:
         return Trace(np.array(xs).reshape(-1, *x.shape) if xs else np.zeros(shape),
                       np.array(us).reshape(-1, *x.shape) if us else np.zeros(shape),
                       outcome, handover)
+
+
+@dataclass(frozen=True)
+class Plant:
+    """The robots as the mission declares them, for the check: commands held for `step`
+    seconds, the velocity following them with the time constant `lag`."""
+
+    step: float
+    lag: float
+
+    @classmethod
+    def declared(cls, params: QpParams) -> "Plant":
+        # without a lag the check keeps its own step (DT) unless the controller is slower
+        step = params.control_period if params.velocity_lag > 0 \
+            else max(DT, params.control_period)
+        return cls(step, params.velocity_lag)
+
+    def moving(self, v: np.ndarray, u: np.ndarray) -> bool:
+        """The robots still move: a command, or (under a lag) a velocity not yet decayed."""
+        return bool(np.abs(u).max() > STOPPED or self.lag > 0 and np.abs(v).max() > STOPPED)
+
+    def advance(self, x: np.ndarray, v: np.ndarray, u: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray]:
+        """Positions and velocities one step later (the lag's exact solution for a held u)."""
+        if self.lag <= 0:
+            return x + self.step * u, u
+        gain = -math.expm1(-self.step / self.lag)
+        moved = self.lag * gain
+        return x + moved * v + (self.step - moved) * u, v + gain * (u - v)
 
 
 def _relative(centre: tuple[float, float], old: Box, new: Box) -> tuple[float, ...]:

@@ -97,6 +97,19 @@ class QpParams:
                                unit="m", **_LENGTH)
     max_speed: float = _param(5.0, "swarm", "u_max: top speed of every robot", unit="m/s",
                               **_POSITIVE, maximum=1000.0)
+    control_period: float = _param(0.01, "swarm", "the period at which the controller is "
+                                   "called (it caps the barrier rate at 1/period)", unit="s",
+                                   **_POSITIVE, maximum=1.0)
+    velocity_lag: float = _param(0.0, "swarm", "first-order time constant of velocity "
+                                 "tracking (0: the robots take the commanded velocity at once)",
+                                 unit="s", minimum=0.0, maximum=10.0)
+    position_noise: float = _param(0.0, "swarm", "bound on the error of every measured "
+                                   "position (the barriers keep this much more room)", unit="m",
+                                   minimum=0.0, maximum=1.0)
+    max_accel: float | None = _param(None, "swarm", "acceleration bound of every robot (none: "
+                                     "unbounded); commands change by at most max_accel x "
+                                     "control_period a step", unit="m/s^2", kind="optional",
+                                     **_POSITIVE, maximum=1.0e4)
     settle_time: float = _param(4.0, "control", "T_ud: fixed-time bound on reaching the next "
                                 "abstract state", unit="s", minimum=0.1, maximum=3600.0)
     mu: float = _param(1.5, "control", "fixed-time CLF exponent parameter (> 1)",
@@ -170,11 +183,30 @@ class QpParams:
         return self.max_speed * math.cos(math.pi / self.polygon_sides)
 
     @property
+    def barrier_rate(self) -> float:
+        """gamma, the barrier rows' rate: max_barrier_rate, capped at 1 / control_period (above
+        it a held command can cross a barrier between two calls) and, with a velocity lag
+        tau, at 1 / (4 tau) (above it the lagged approach to a barrier overshoots);
+        docs/refinement.md, "The declared robot model"."""
+        caps = [self.max_barrier_rate, 1.0 / self.control_period]
+        if self.velocity_lag > 0:
+            caps.append(1.0 / (4.0 * self.velocity_lag))
+        return min(caps)
+
+    @property
+    def lag_gain(self) -> float:
+        """1 - exp(-period / tau): how far one period moves the velocity towards the command
+        (1 without lag)."""
+        if self.velocity_lag <= 0:
+            return 1.0
+        return -math.expm1(-self.control_period / self.velocity_lag)
+
+    @property
     def collision_radius(self) -> float:
         """Distance beyond which a pair is dropped from the collision CBF in "local" mode."""
         if self.local_radius is not None:
             return self.local_radius
-        return self.separation + 2.0 * self.max_speed * 0.02
+        return self.separation + 2.0 * self.max_speed * max(self.control_period, 0.02)
 
 
 def param_specs(block: str | None = None) -> dict[str, Param]:

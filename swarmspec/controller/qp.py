@@ -258,7 +258,17 @@ class QpBuilder:
         if self.local:
             symbols.append(ca.SX.sym("pair_select", self.slots * self.robots))
             names.append("pair_select")
+        if p.velocity_lag > 0:
+            # where the robots come to rest if the command stops now: x + tau v, an exact
+            # single integrator under the lag (d/dt (x + tau v) = u), which the CLFs steer
+            symbols.append(ca.SX.sym("lead", nu))
+            names.append("lead")
         return symbols, names
+
+    def steered(self, args: Sequence[ca.SX] | Sequence[ca.MX]) -> ca.SX | ca.MX:
+        """The positions the CLFs and the fallback's reference steer: the lead point under a
+        velocity lag, else the positions themselves."""
+        return args[self.names.index("lead")] if "lead" in self.names else args[0]
 
     def formulation(self, form: Form) -> Formulation:
         z = Decision(self.robots, form.slacks)
@@ -296,8 +306,9 @@ class QpBuilder:
         rows = Rows(z)
         speed_polygon(rows, r, self.params)
         if form.has_clfs:
-            centroid_clf(rows, form, x, w, r)
-            formation_clfs(rows, form, x, off, self.formation_pairs,
+            lead = self.steered(self.symbols)
+            centroid_clf(rows, form, lead, w, r)
+            formation_clfs(rows, form, lead, off, self.formation_pairs,
                             self.params.formation_tolerance / (2.0 if self.local else 1.0))
         if self.local:
             collision_cbfs_local(rows, form, x, self.symbols[6], self.slots, r)
@@ -321,7 +332,7 @@ class QpBuilder:
         q = z.per_column(0.0, {"delta1": p.slack_weight, "delta2": 0.0})
         lbx = z.per_column(-p.max_speed, {"delta1": -inf, "delta2": 0.0})
         ubx = z.per_column(p.max_speed, {"delta1": 0.0 if certified else inf,
-                                         "delta2": p.max_barrier_rate})
+                                         "delta2": p.barrier_rate})
         return q, lbx, ubx
 
     def _answer(self, f: Formulation, args: list[ca.MX]) -> Answer:
@@ -330,8 +341,8 @@ class QpBuilder:
         q, lbx, ubx = self._bounds(f)
         g: ca.MX = ca.MX(ca.DM(q))
         if not f.form.has_clfs:  # min |u - u_ref|^2
-            g = -2.0 * p.input_weight * reference_velocity(args[0], args[1], args[2],
-                                                           self.robots, p)
+            g = -2.0 * p.input_weight * reference_velocity(self.steered(args), args[1],
+                                                           args[2], self.robots, p)
         a_mx, lba_mx, uba_mx = f.data(*args)
         z = f.conic(h=f.hessian, g=g, a=a_mx, lba=lba_mx, uba=uba_mx,
                     lbx=ca.DM(lbx), ubx=ca.DM(ubx))["x"]
@@ -339,7 +350,7 @@ class QpBuilder:
         u = z[f.z.velocities]
         peak_speed2 = ca.mmax(ca.sum1(ca.reshape(u, 2, self.robots) ** 2))
         slack = {name: z[col] for name, col in f.z.slack.items()}
-        delta2 = slack.get("delta2", ca.MX(p.max_barrier_rate))  # else the fixed rate
+        delta2 = slack.get("delta2", ca.MX(p.barrier_rate))  # else the fixed rate
         if "delta1" not in slack:  # the fallback: no CLF, no certificate
             return Answer(u, ca.MX(math.nan), delta2, violation, peak_speed2, ca.MX(math.inf))
         return Answer(u, slack["delta1"], delta2, violation, peak_speed2, slack["delta1"])
@@ -377,6 +388,7 @@ class QpInputs:
         self.box, self.halfplanes, self.ellipses = (views["box"], views["halfplanes"],
                                                     views["ellipses"])
         self.pair_select = views.get("pair_select")
+        self.lead = views.get("lead")
         self.box[:] = NO_BOX
         fill_slots(self.halfplanes, None, 3, INACTIVE_HALFPLANE)
         fill_slots(self.ellipses, None, 6, INACTIVE_ELLIPSE)
@@ -468,14 +480,22 @@ class FormationQp:
     def solve(self, positions: np.ndarray, waypoint: Sequence[float], offsets: np.ndarray,
               free_box: Sequence[float] | None = None,
               halfplanes: Sequence[Sequence[float]] | None = None,
-              ellipses: Sequence[Sequence[float]] | None = None) -> QpResult:
+              ellipses: Sequence[Sequence[float]] | None = None,
+              lead: np.ndarray | None = None) -> QpResult:
         """One control step.  positions, offsets: (r, 2); waypoint: (x, y); free_box:
         (xmin, ymin, xmax, ymax) for robot centres or None; halfplanes: up to params.halfplanes
-        rows (nx, ny, b); ellipses: up to params.ellipses rows (ex, ey, p11, p12, p22, side).
-        Never raises; when neither the QP nor its fallback can be solved, u = 0 (ok False)."""
+        rows (nx, ny, b); ellipses: up to params.ellipses rows (ex, ey, p11, p12, p22, side);
+        lead: (r, 2), with a velocity lag the lead points x + tau v the CLFs steer (None: the
+        positions). Never raises; when neither the QP nor its fallback can be solved, u = 0
+        (ok False)."""
         self.calls += 1
         try:
             problem = self._load(positions, waypoint, offsets, free_box, halfplanes, ellipses)
+            if problem is None and self._inputs.lead is not None:
+                self._inputs.lead[:] = np.asarray(positions if lead is None else lead,
+                                                  dtype=float).reshape(-1)
+                if not np.isfinite(self._inputs.lead).all():
+                    problem = "non-finite input"
             if problem is not None:
                 return self._fail(problem, math.nan)
             for stage in self._stages:  # split: delta1 <= 0 first, then delta1 free

@@ -127,11 +127,12 @@ class Form:
     def clf(self, rows: Rows, terms: Terms, h: ca.SX) -> None:
         raise NotImplementedError
 
-    def barrier(self, rows: Rows, terms: Terms, h: ca.SX) -> None:
-        """dh u >= -gamma max(h, 0): the loosest rate the delta2 bound allows, and no demand
-        to recover where h < 0 (u = 0 always satisfies it)."""
+    def barrier(self, rows: Rows, terms: Terms, h: ca.SX, push: Entry = 0.0) -> None:
+        """dh u >= -gamma max(h, 0) + push: the loosest rate the delta2 bound allows, and no
+        demand to recover where h < 0 (u = 0 satisfies it unless `push`, the noise term of a
+        pair, is positive)."""
         rows.at_most([(col, -val) for col, val in terms],
-                     self.p.max_barrier_rate * ca.fmax(h, 0))
+                     self.p.barrier_rate * ca.fmax(h, 0) - push)
 
 
 class PaperForm(Form):
@@ -142,8 +143,12 @@ class PaperForm(Form):
     def clf(self, rows: Rows, terms: Terms, h: ca.SX) -> None:
         rows.at_most([*terms, (rows.slack["delta1"], -h)], clf_rhs(h, self.p))
 
-    def barrier(self, rows: Rows, terms: Terms, h: ca.SX) -> None:
-        rows.at_least_zero([*terms, (rows.slack["delta2"], h)])
+    def barrier(self, rows: Rows, terms: Terms, h: ca.SX, push: Entry = 0.0) -> None:
+        if isinstance(push, float) and push == 0.0:
+            rows.at_least_zero([*terms, (rows.slack["delta2"], h)])
+        else:
+            rows.at_most([(col, -val) for col, val in terms] + [(rows.slack["delta2"], -h)],
+                         -push)
 
 
 class SplitForm(Form):
@@ -206,13 +211,25 @@ def formation_clfs(rows: Rows, form: Form, x: ca.SX, off: ca.SX,
         form.clf(rows, pair_terms(i, j, 2.0 * e[0], 2.0 * e[1]), ca.sumsqr(e) - d_f ** 2)
 
 
+def pair_barrier(dx: ca.SX, separation: Entry, p: QpParams) -> tuple[ca.SX, Entry]:
+    """h_D of a pair measured `dx` apart, and its noise term: with every position off by at
+    most e = position_noise, h_D = max(|dx| - 2e, 0)^2 - d_O^2 is at most the true pair's, and
+    push = 4 e (2 max_speed) covers the error of the gradient 2 dx (docs/refinement.md,
+    "The declared robot model"); without noise, |dx|^2 - d_O^2 and 0."""
+    noise = p.position_noise
+    if noise <= 0:
+        return ca.sumsqr(dx) - separation, 0.0
+    gap = ca.fmax(ca.norm_2(dx) - 2.0 * noise, 0.0)
+    return gap ** 2 - separation, 8.0 * noise * p.max_speed
+
+
 def collision_cbfs(rows: Rows, form: Form, x: ca.SX, r: int) -> None:
     """One collision CBF per pair, h_D = |x_ij|^2 - d_O^2."""
     for i in range(r):
         for j in range(i + 1, r):
             dx = x[2 * i:2 * i + 2] - x[2 * j:2 * j + 2]
-            form.barrier(rows, pair_terms(i, j, 2.0 * dx[0], 2.0 * dx[1]),
-                         ca.sumsqr(dx) - form.p.separation ** 2)
+            h, push = pair_barrier(dx, form.p.separation ** 2, form.p)
+            form.barrier(rows, pair_terms(i, j, 2.0 * dx[0], 2.0 * dx[1]), h, push)
 
 
 def collision_cbfs_local(rows: Rows, form: Form, x: ca.SX, sel: ca.SX, slots: int,
@@ -225,23 +242,29 @@ def collision_cbfs_local(rows: Rows, form: Form, x: ca.SX, sel: ca.SX, slots: in
         dx = ca.mtimes(xs, s)
         terms = [t for i in range(r)
                  for t in robot_terms(i, 2.0 * dx[0] * s[i], 2.0 * dx[1] * s[i])]
-        form.barrier(rows, terms, ca.sumsqr(dx) - form.p.separation ** 2 * ca.sumsqr(s) / 2.0)
+        # an empty slot (s = 0) reads 0 u >= -gamma max(h, 0) with h = 0 - 0: never binding
+        h, push = pair_barrier(dx, form.p.separation ** 2 * ca.sumsqr(s) / 2.0, form.p)
+        form.barrier(rows, terms, h, push * ca.sumsqr(s) / 2.0)
 
 
 def free_space_cbfs(rows: Rows, form: Form, x: ca.SX, box: ca.SX, hp: ca.SX, el: ca.SX,
                      r: int) -> None:
     """Per robot: the box walls, then the extra half-planes, then the ellipses."""
     p = form.p
+    # a linear barrier's gradient is exact under noise: moving it in by the noise bound
+    # makes the measured h a lower bound of the true one
+    noise = p.position_noise
     for i in range(r):
         xi = x[2 * i:2 * i + 2]
         on = box[4]  # 1: box active, 0: rows read 0 u + 1 (h = 1) and never constrain
         for k, sign in ((0, 1.0), (1, 1.0), (0, -1.0), (1, -1.0)):
             bound = box[k] if sign > 0 else box[k + 2]
             form.barrier(rows, [(2 * i + k, sign * on)],
-                         on * sign * (xi[k] - bound) + (1.0 - on))
+                         on * (sign * (xi[k] - bound) - noise) + (1.0 - on))
         for k in range(p.halfplanes):
             nx, ny, b = hp[3 * k], hp[3 * k + 1], hp[3 * k + 2]
-            form.barrier(rows, robot_terms(i, nx, ny), nx * xi[0] + ny * xi[1] - b)
+            form.barrier(rows, robot_terms(i, nx, ny),
+                         nx * xi[0] + ny * xi[1] - b - noise * ca.hypot(nx, ny))
         for k in range(p.ellipses):
             eta = el[6 * k:6 * k + 2]
             pm = ca.vertcat(ca.horzcat(el[6 * k + 2], el[6 * k + 3]),
