@@ -251,6 +251,10 @@ CODES: dict[str, str] = {
     "W401": "'separation' smaller than two robot radii",
     "W402": "formation offsets that are not centred on the centroid",
     "W403": "a settle_time below what a one-cell move needs for its fixed-time certificate",
+    "W404": "a max_barrier_rate above what the declared control_period or velocity_lag allows",
+    "W405": "a settle_time the declared velocity_lag makes too short",
+    "W406": "a position_noise too large for goal_tolerance or formation_tolerance",
+    "W407": "a max_accel too low to reach max_speed within settle_time",
     # E5xx: start and only
     "E501": "the start is on an obstacle",
     "E503": "the start region has no cells",

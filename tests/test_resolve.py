@@ -502,8 +502,10 @@ def test_language_reference_lists_every_parameter_and_default() -> None:
     for key, param in {**SWARM_PARAMS, **CONTROL_PARAMS}.items():
         assert key in rows, key
         default = rows[key][3].strip()
-        if defaults[key] is None:
+        if key == "robots":
             assert "required" in default
+        elif defaults[key] is None:  # an optional key, left out
+            assert default == "none", key
         elif isinstance(defaults[key], str):
             assert default == f"`{defaults[key]}`"
             listed = set(re.findall(r"`([^`]+)`", rows[key][4]))

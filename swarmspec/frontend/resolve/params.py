@@ -67,7 +67,59 @@ def parameters(ctx: Context) -> Parameters:
                                    f"radii ({2 * params.radius:g} m): robots may touch",
                            where, suggestion="separation is the minimum distance between "
                                              "robot centres: make it at least 2 x radius"))
+    _check_robot_model(ctx, params, spans, swarm_span)
     return Parameters(params, swarm_span, spans)
+
+
+def _check_robot_model(ctx: Context, p: QpParams, spans: Mapping[tuple[str, str], Span],
+                       swarm_span: Span) -> None:
+    """Warnings on robot-model settings the controller cannot honour as written: each says
+    what the controller does instead, with the numbers, and the fix."""
+    def where(*keys: tuple[str, str]) -> Span:
+        return next((spans[k] for k in keys if k in spans), swarm_span)
+
+    if p.barrier_rate < p.max_barrier_rate:
+        period_cap = 1.0 / p.control_period
+        if p.barrier_rate < period_cap:
+            cause = (f"1 / (4 velocity_lag) = {_g(p.barrier_rate)} 1/s (faster, the lagged "
+                     "approach to a barrier overshoots it)")
+        else:
+            cause = (f"1 / control_period = {_g(period_cap)} 1/s (faster, a command held for "
+                     "one period can cross a barrier between two calls)")
+        ctx.report(warning(
+            "W404", f"max_barrier_rate {_g(p.max_barrier_rate)} 1/s is above {cause}: the "
+                    f"barriers run at {_g(p.barrier_rate)} 1/s",
+            where(("control", "max_barrier_rate"), ("swarm", "velocity_lag"),
+                  ("swarm", "control_period")),
+            suggestion=f"set max_barrier_rate {_g(p.barrier_rate)} (or lower) to say so"))
+    settle = 3.0 * p.velocity_lag
+    if p.settle_time < settle:
+        ctx.report(warning(
+            "W405", f"settle_time {_g(p.settle_time)} s is below 3 x velocity_lag = "
+                    f"{_g(settle)} s: the robots take that long to follow a change of command "
+                    "to within 5 %, so no move can settle in time",
+            where(("control", "settle_time"), ("swarm", "velocity_lag")),
+            suggestion=f"set settle_time >= {_g(settle)}, or declare the lag the robots have"))
+    for key in ("goal_tolerance", "formation_tolerance"):
+        tolerance = getattr(p, key)
+        if p.position_noise > 0 and 2.0 * p.position_noise >= tolerance:
+            ctx.report(warning(
+                "W406", f"position_noise {_g(p.position_noise)} m is at least half of {key} "
+                        f"{_g(tolerance)} m: a measurement can show the swarm arrived when it "
+                        "has not, or never show it arrived",
+                where(("swarm", "position_noise"), ("control", key)),
+                suggestion=f"make {key} more than {_g(2.0 * p.position_noise)} m"))
+    if p.max_accel is not None and p.max_speed / p.max_accel > p.settle_time:
+        ctx.report(warning(
+            "W407", f"with max_accel {_g(p.max_accel)} m/s^2 the robots need "
+                    f"{_g(p.max_speed / p.max_accel)} s to reach max_speed "
+                    f"{_g(p.max_speed)} m/s, longer than settle_time {_g(p.settle_time)} s",
+            where(("swarm", "max_accel"), ("control", "settle_time")),
+            suggestion="raise settle_time, or lower max_speed to what the robots reach"))
+
+
+def _g(x: float) -> str:
+    return f"{x:.3g}"
 
 
 def _block(ctx: Context, kind: str, params: dict[str, Param],
