@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from swarmspec.abstraction.dfts import Dfts
 from swarmspec.abstraction.explain import why_missing, why_missing_edge
 from swarmspec.abstraction.feasibility import Abstraction, Failure, FailureReason
-from swarmspec.abstraction.timing import needed
+from swarmspec.abstraction.timing import model_cause, needed
 from swarmspec.controller.program import Edge, State
 from swarmspec.limits import MAX_SEARCHED_SETTLE_TIME
 from swarmspec.mission import Mission
@@ -137,6 +137,10 @@ def _slow(mission: Mission, edge: Edge, failure: Failure, count: str) -> tuple[s
     where = f"at {a[0]}" if a[0] == b[0] else f"{a[0]} -> {b[0]}"
     message = (f"{count}: too slow, {what} ({where}, from {failure.start}) "
                f"{timing}")
+    cause = model_cause(mission, a, b, start) if start else None
+    if cause is not None:
+        message += f"; the robot model is the cause: with {cause} it is too slow, " \
+                   "ideal robots arrive in time"
     if settle == math.inf:
         tried = max(MAX_SEARCHED_SETTLE_TIME, p.settle_time)
         message += f"; even settle_time {tried:g} s, the longest tried, is not enough"

@@ -69,6 +69,24 @@ def _arrives(mission: Mission, a: State, b: State, start: Start, **change: Any) 
     return outcome is not None and outcome.ok(checker.limit)
 
 
+IDEAL_MODEL = {"velocity_lag": 0.0, "max_accel": None, "control_period": 0.01}
+"""The robot model of the paper (a single integrator that takes its command at once)."""
+
+
+def model_cause(mission: Mission, a: State, b: State, start: Start) -> str | None:
+    """When the declared robot model is what makes a -> b too slow (the ideal robots of
+    the paper arrive in time from `start`), the model's keys in words, e.g.
+    "velocity_lag 0.2 s"; else None."""
+    p = mission.params
+    declared = [(key, getattr(p, key)) for key, ideal in IDEAL_MODEL.items()
+                if getattr(p, key) != ideal and not (key == "control_period"
+                                                     and p.control_period <= 0.02)]
+    if not declared or not _arrives(mission, a, b, start, **dict(IDEAL_MODEL)):
+        return None
+    units = {"velocity_lag": "s", "control_period": "s", "max_accel": "m/s^2"}
+    return " and ".join(f"{key} {value:g} {units[key]}" for key, value in declared)
+
+
 def needed(mission: Mission, a: State, b: State, start: Start, key: str) -> float | None:
     """The smallest settle_time (key "settle_time") or max_speed ("max_speed") with which the
     move a -> b arrives in time from `start`, by bisection between the mission's value and
@@ -82,7 +100,10 @@ def needed(mission: Mission, a: State, b: State, start: Start, key: str) -> floa
     low = float(getattr(p, key))
     maximum = param_specs()[key].maximum
     if key == "settle_time":
-        high = max(2.0 * low, 1.05 * certificate_time(p, distance))
+        # the lead point arrives in the certificate's time; the robots follow it with the lag
+        # (and reach speed at max_accel)
+        follow = 5.0 * p.velocity_lag + (p.max_speed / p.max_accel if p.max_accel else 0.0)
+        high = max(2.0 * low, 1.05 * certificate_time(p, distance) + follow)
         maximum = min(maximum or math.inf, MAX_SEARCHED_SETTLE_TIME)
     else:
         high = max(2.0 * low, 1.05 * certificate_time(p, distance, 1.0) / p.settle_time

@@ -29,7 +29,7 @@ import os
 import sys
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
-from typing import Any, NamedTuple, Self
+from typing import Any, NamedTuple, Self, TypeVar
 
 import casadi as ca
 import numpy as np
@@ -41,6 +41,7 @@ from swarmspec.controller.rows import (
     Rows,
     SafetyForm,
     SplitForm,
+    accel_rows,
     centroid_clf,
     collision_cbfs,
     collision_cbfs_local,
@@ -231,6 +232,9 @@ class Formulation:
     conic: ca.Function
 
 
+_Symbol = TypeVar("_Symbol", ca.SX, ca.MX)
+
+
 class QpBuilder:
     """Builds the QP of one swarm shape (robots, formation pairs, collision slots, extra
     half-plane and ellipse slots): the parameter symbols, then per formulation its rows, cost
@@ -258,6 +262,9 @@ class QpBuilder:
         if self.local:
             symbols.append(ca.SX.sym("pair_select", self.slots * self.robots))
             names.append("pair_select")
+        if p.max_accel is not None:
+            symbols.append(ca.SX.sym("previous", nu))  # the last step's command
+            names.append("previous")
         if p.velocity_lag > 0:
             # where the robots come to rest if the command stops now: x + tau v, an exact
             # single integrator under the lag (d/dt (x + tau v) = u), which the CLFs steer
@@ -265,7 +272,7 @@ class QpBuilder:
             names.append("lead")
         return symbols, names
 
-    def steered(self, args: Sequence[ca.SX] | Sequence[ca.MX]) -> ca.SX | ca.MX:
+    def steered(self, args: Sequence[_Symbol]) -> _Symbol:
         """The positions the CLFs and the fallback's reference steer: the lead point under a
         velocity lag, else the positions themselves."""
         return args[self.names.index("lead")] if "lead" in self.names else args[0]
@@ -305,11 +312,18 @@ class QpBuilder:
         x, w, off, box, hp, el = self.symbols[:6]
         rows = Rows(z)
         speed_polygon(rows, r, self.params)
+        if "previous" in self.names:
+            accel_rows(rows, r, self.symbols[self.names.index("previous")], self.params)
         if form.has_clfs:
+            # under a lag the CLFs bring the lead point into the middle of the arrival sets
+            # (half their tolerance): the robots, which trail it, then enter the sets proper
+            # (at the sets' edge they would only creep towards it)
+            inner = 0.5 if "lead" in self.names else 1.0
+            p = self.params
             lead = self.steered(self.symbols)
-            centroid_clf(rows, form, lead, w, r)
+            centroid_clf(rows, form, lead, w, r, inner * p.goal_tolerance)
             formation_clfs(rows, form, lead, off, self.formation_pairs,
-                            self.params.formation_tolerance / (2.0 if self.local else 1.0))
+                            inner * p.formation_tolerance / (2.0 if self.local else 1.0))
         if self.local:
             collision_cbfs_local(rows, form, x, self.symbols[6], self.slots, r)
         else:
@@ -389,6 +403,7 @@ class QpInputs:
                                                     views["ellipses"])
         self.pair_select = views.get("pair_select")
         self.lead = views.get("lead")
+        self.previous = views.get("previous")
         self.box[:] = NO_BOX
         fill_slots(self.halfplanes, None, 3, INACTIVE_HALFPLANE)
         fill_slots(self.ellipses, None, 6, INACTIVE_ELLIPSE)
@@ -481,13 +496,14 @@ class FormationQp:
               free_box: Sequence[float] | None = None,
               halfplanes: Sequence[Sequence[float]] | None = None,
               ellipses: Sequence[Sequence[float]] | None = None,
-              lead: np.ndarray | None = None) -> QpResult:
+              lead: np.ndarray | None = None,
+              previous: np.ndarray | None = None) -> QpResult:
         """One control step.  positions, offsets: (r, 2); waypoint: (x, y); free_box:
         (xmin, ymin, xmax, ymax) for robot centres or None; halfplanes: up to params.halfplanes
         rows (nx, ny, b); ellipses: up to params.ellipses rows (ex, ey, p11, p12, p22, side);
         lead: (r, 2), with a velocity lag the lead points x + tau v the CLFs steer (None: the
-        positions). Never raises; when neither the QP nor its fallback can be solved, u = 0
-        (ok False)."""
+        positions); previous: (r, 2), with max_accel the last command (None: at rest).
+        Never raises; when neither the QP nor its fallback can be solved, u = 0 (ok False)."""
         self.calls += 1
         try:
             problem = self._load(positions, waypoint, offsets, free_box, halfplanes, ellipses)
@@ -495,6 +511,11 @@ class FormationQp:
                 self._inputs.lead[:] = np.asarray(positions if lead is None else lead,
                                                   dtype=float).reshape(-1)
                 if not np.isfinite(self._inputs.lead).all():
+                    problem = "non-finite input"
+            if problem is None and self._inputs.previous is not None:
+                self._inputs.previous[:] = 0.0 if previous is None else \
+                    np.asarray(previous, dtype=float).reshape(-1)
+                if not np.isfinite(self._inputs.previous).all():
                     problem = "non-finite input"
             if problem is not None:
                 return self._fail(problem, math.nan)

@@ -193,11 +193,22 @@ def speed_polygon(rows: Rows, r: int, p: QpParams) -> None:
             rows.at_most(robot_terms(i, math.cos(t), math.sin(t)), p.speed_apothem)
 
 
-def centroid_clf(rows: Rows, form: Form, x: ca.SX, w: ca.SX, r: int) -> None:
+def accel_rows(rows: Rows, r: int, previous: ca.SX, p: QpParams) -> None:
+    """|u - previous| <= max_accel control_period per component: the command changes no
+    faster than the robots can follow."""
+    assert p.max_accel is not None
+    step = p.max_accel * p.control_period
+    for i in range(r):
+        for k in (0, 1):
+            rows.at_most([(2 * i + k, 1.0)], previous[2 * i + k] + step)
+            rows.at_most([(2 * i + k, -1.0)], step - previous[2 * i + k])
+
+
+def centroid_clf(rows: Rows, form: Form, x: ca.SX, w: ca.SX, r: int, d_g: float) -> None:
     """The centroid CLF, h_W = |x_c - w|^2 - d_G^2."""
     xc = ca.vertcat(ca.sum1(x[0::2]), ca.sum1(x[1::2])) / r
     ew = xc - w
-    hw = ca.sumsqr(ew) - form.p.goal_tolerance ** 2
+    hw = ca.sumsqr(ew) - d_g ** 2
     form.clf(rows, [t for i in range(r) for t in robot_terms(i, 2.0 * ew[0] / r, 2.0 * ew[1] / r)],
              hw)
 

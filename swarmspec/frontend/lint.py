@@ -11,7 +11,7 @@ import itertools
 from collections.abc import Callable, Iterator
 
 from swarmspec import formula as fm
-from swarmspec.controller.program import State
+from swarmspec.controller.program import EPS, State
 from swarmspec.diagnostics import Diagnostic, Note, error, info, warning
 from swarmspec.frontend import syntax as sx
 from swarmspec.limits import MAX_START_CELLS, MAX_TRUTH_TABLE_ATOMS
@@ -169,6 +169,29 @@ def arrival_outside_the_cell(tree: sx.File, mission: Mission) -> Iterator[Diagno
                               f", e.g. {cell / 4:g}"))
 
 
+def formations_touching_walls(tree: sx.File, mission: Mission) -> Iterator[Diagnostic]:
+    """A formation that fills a cell to its edge has no room for error next to a wall: any
+    error in a measured position puts a robot's disc into it."""
+    p, half = mission.params, mission.grid.cell_size / 2
+    for formation in mission.formations:
+        reach = max(max(abs(x), abs(y)) for x, y in formation.offsets) + p.radius
+        clearance = half - reach
+        if clearance < -EPS or clearance > p.position_noise + EPS:
+            continue  # it never stands in a cell with walls round it, or it has the room
+        room = max(clearance, 0.0)
+        if p.position_noise > 0:
+            problem = (f"the controller keeps position_noise {p.position_noise:g} m from every "
+                       "wall, so it cannot stand in a cell next to one")
+        else:
+            problem = ("next to a wall or the workspace's edge, any error in a measured position "
+                       "puts a robot into it")
+        yield warning("W408", f"formation '{formation.name}' leaves {room:.3g} m between its "
+                              f"robots' discs and the edges of a {2 * half:g} m cell: {problem}",
+                      formation.span,
+                      suggestion="declare the robots' position_noise in the swarm block (the "
+                                 "barriers then keep that much room), or draw the offsets in")
+
+
 def unused_inputs(tree: sx.File, mission: Mission) -> Iterator[Diagnostic]:
     """Inputs no clause mentions: each still multiplies the game's input space."""
     used = {a.name for clause in (*mission.assumptions, *mission.guarantees)
@@ -287,6 +310,7 @@ CHECKS: tuple[Check, ...] = (
     unreachable_regions,
     vacuous_guarantees,
     arrival_outside_the_cell,
+    formations_touching_walls,
     unused_inputs,
     assumptions_about_the_swarm,
     implied_liveness,
