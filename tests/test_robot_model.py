@@ -55,11 +55,12 @@ def test_noise_rows_push_a_pair_measured_at_the_margin_apart() -> None:
     noise = 0.01
     x = np.array([[0.0, 0.0], [SEPARATION + 2 * noise, 0.0]])
     target = np.array([[0.2, 0.0], [-0.2, 0.0]])  # the formation pulls them together
-    for params, closing in ((QpParams(robots=2), lambda s: s >= -1e-6),
-                            (QpParams(robots=2, position_noise=noise), lambda s: s < -1e-3)):
+    for params, separates in ((QpParams(robots=2), False),
+                              (QpParams(robots=2, position_noise=noise), True)):
         result = FormationQp(params).solve(x, (0.16, 0.0), target)
         assert result.ok
-        assert closing(_pair_speed_towards(result.u, x)), params.position_noise
+        closing = _pair_speed_towards(result.u, x)
+        assert (closing < -1e-3) if separates else (closing >= -1e-6), params.position_noise
 
 
 def test_max_accel_bounds_the_change_of_command() -> None:
@@ -138,7 +139,8 @@ def _noise(x: np.ndarray, bound: float, rng: np.random.Generator,
     out = x - x.mean(axis=0)
     out /= np.maximum(np.linalg.norm(out, axis=1, keepdims=True), 1e-12)
     jitter = rng.uniform(-1, 1, size=x.shape) * 0.1 * bound
-    return 0.9 * bound * out + jitter / math.sqrt(2)
+    noise: np.ndarray = 0.9 * bound * out + jitter / math.sqrt(2)
+    return noise
 
 
 @pytest.fixture(scope="module")
@@ -166,7 +168,7 @@ def test_the_declared_model_keeps_the_robots_apart(case: str, ideal: ModuleType,
         # the paper's formations keep pairs 0.35 m apart, so 1 cm of noise seldom brings the
         # ideal controller's barrier into play (0.299-0.311 m over seeds): the declared one
         # is checked against noise of another shape instead
-        closest, _ = _fly(declared, **plant, seed=1, outward=False)  # type: ignore[arg-type]
+        closest, _ = _fly(declared, lag=0.0, period=0.01, noise=0.01, seed=1, outward=False)
         assert closest >= SEPARATION, (case, closest)
         return
     unaware, _ = _fly(ideal, **plant)  # type: ignore[arg-type]
