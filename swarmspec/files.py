@@ -11,16 +11,30 @@ Only regular files are replaced: a folder, a device (/dev/null, /dev/full, /dev/
 named pipe or a socket at NAME is refused (`NotRegularFileError`) rather than renamed over.
 `output_file_problem` and `folder_problem` say, before any work, why a file or a folder
 could not be written; they create nothing that stays.
+
+Reading what swarmspec wrote earlier (a campaign's record, the feasibility store, a run
+folder's manifest) is as careful: `open_regular` opens without blocking and refuses anything
+but a regular file (a FIFO hung the reader, /dev/zero filled the memory), `read_bounded`
+reads at most a given size, and `too_deep` checks JSON nesting without recursion before the
+(recursive) parser sees it.
+
+`keep_only` makes a reused output folder hold only the files of the last command that wrote
+it: each such command records its files, by name and hash, in the folder's `MANIFEST`, and
+removes the files the previous one recorded that it did not write again, only while they
+are unchanged; a file swarmspec did not write, or one the user changed, is never removed.
 """
 
 from __future__ import annotations
 
 import contextlib
 import errno
+import hashlib
+import json
 import os
+import re
 import secrets
 import stat
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import BinaryIO, TextIO
 
@@ -217,3 +231,133 @@ def output_file_problem(path: StrPath) -> str | None:
     if found is not None:
         return f"{path} is a {found}, not a regular file"
     return folder_problem(_target(Path(path)).parent)
+
+
+def open_regular(path: StrPath) -> BinaryIO:
+    """The regular file at `path` (links followed), opened to read; a `NotRegularFileError`
+    for a folder, a device, a FIFO or a socket. Opened without blocking and checked on the
+    open file (fstat), so a FIFO with no writer neither hangs nor is swapped in meanwhile."""
+    fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_CLOEXEC)
+    try:
+        st = os.fstat(fd)
+        if not stat.S_ISREG(st.st_mode):
+            raise NotRegularFileError(errno.EINVAL, f"it is a {kind(st.st_mode)}, not a "
+                                      "regular file", str(path))
+        os.set_blocking(fd, True)
+        return os.fdopen(fd, "rb")
+    except BaseException:
+        os.close(fd)
+        raise
+
+
+class TooLargeError(OSError):
+    """A file larger than its reader accepts: it is not read."""
+
+
+def read_bounded(path: StrPath, limit: int) -> bytes:
+    """The bytes of the regular file at `path` (`open_regular`); a `TooLargeError` when it
+    holds more than `limit` bytes (checked before reading, and again while reading, as the
+    file may grow)."""
+    with open_regular(path) as fh:
+        size = os.fstat(fh.fileno()).st_size
+        data = fh.read(limit + 1) if size <= limit else b""
+        if size > limit or len(data) > limit:
+            raise TooLargeError(errno.EFBIG, f"it holds {max(size, len(data)):,} bytes, more "
+                                f"than the {limit:,} accepted", str(path))
+    return data
+
+
+_BRACKET_OR_STRING = re.compile(rb'"(?:\\.|[^"\\])*"|[\[\]{}]')
+
+
+def too_deep(text: bytes | str, limit: int) -> bool:
+    """Whether the JSON `text` nests lists and objects more than `limit` deep, found by a
+    scan without recursion (strings skipped): Python's parser recurses once per level, and
+    200,000 levels crashed it with a RecursionError."""
+    data = text.encode("utf-8", "surrogatepass") if isinstance(text, str) else text
+    depth = 0
+    for match in _BRACKET_OR_STRING.finditer(data):
+        token = match.group()
+        if token in (b"[", b"{"):
+            depth += 1
+            if depth > limit:
+                return True
+        elif token in (b"]", b"}"):
+            depth -= 1
+    return False
+
+
+MANIFEST = ".swarmspec-files.json"
+"""In an output folder: the files the last swarmspec command wrote there, with their hashes."""
+MANIFEST_FORMAT = 1
+MAX_MANIFEST_BYTES = 1024 * 1024
+
+
+def _sha256(path: Path) -> str | None:
+    """The hash of the regular file at `path` (not followed if a link), None if there is
+    none."""
+    try:
+        if not stat.S_ISREG(os.lstat(path).st_mode):
+            return None
+        digest = hashlib.sha256()
+        with open_regular(path) as fh:
+            for chunk in iter(lambda: fh.read(1 << 20), b""):
+                digest.update(chunk)
+    except OSError:
+        return None
+    return digest.hexdigest()
+
+
+def _recorded(folder: Path) -> dict[str, str]:
+    """The files the folder's manifest lists, by name, with their hashes ({} without one, or
+    with a damaged one: then nothing is removed)."""
+    try:
+        data = read_bounded(folder / MANIFEST, MAX_MANIFEST_BYTES)
+        if too_deep(data, 4):
+            return {}
+        manifest = json.loads(data)
+    except (OSError, ValueError):
+        return {}
+    listed = manifest.get("files") if isinstance(manifest, dict) \
+        and manifest.get("format") == MANIFEST_FORMAT else None
+    if not isinstance(listed, dict):
+        return {}
+    return {name: digest for name, digest in listed.items()
+            if isinstance(digest, str) and _plain_name(name)}
+
+
+def _plain_name(name: str) -> bool:
+    """A file name in the folder itself (no folder part, no `..`, not the manifest)."""
+    return name not in ("", ".", "..", MANIFEST) and "/" not in name and "\0" not in name
+
+
+def _record(folder: Path, listed: dict[str, str]) -> None:
+    write_text(folder / MANIFEST, json.dumps({"format": MANIFEST_FORMAT, "files": listed},
+                                             indent=1, sort_keys=True) + "\n")
+
+
+def keep_only(folder: StrPath, written: Iterable[StrPath]) -> list[Path]:
+    """Record the files `written` (in `folder`) as the folder's own, and remove the files
+    the previous command recorded there that were not written again, if each is still the
+    file swarmspec wrote (the same hash; never through a link); the files removed.
+
+    Called once everything is written: a failed command leaves the previous files as they
+    were. The manifest lists the old files too until they are gone, so a kill half-way
+    leaves none unlisted."""
+    where = Path(folder)
+    new = {}
+    for path in written:
+        digest = _sha256(Path(path))
+        if Path(path).parent == where and digest is not None:
+            new[Path(path).name] = digest
+    stale = {name: digest for name, digest in _recorded(where).items() if name not in new}
+    if stale:
+        _record(where, {**stale, **new})
+    removed = []
+    for name, digest in sorted(stale.items()):
+        if _sha256(where / name) == digest:
+            with contextlib.suppress(OSError):
+                os.unlink(where / name)
+                removed.append(where / name)
+    _record(where, new)
+    return removed

@@ -20,6 +20,20 @@ into memory at once, and killed the server)."""
 MAX_LSP_HEADER_BYTES = 8 * 1024
 """Longest header block (the lines before a message's body) the language server buffers."""
 
+MAX_LSP_SAVE_CHECKS = 2
+"""Save-time checks (abstraction and synthesis, a process each) the language server runs at
+once; the others wait, the document saved last first. Eight run at once on 8 large open
+documents held every worker and left a small document without diagnostics for 109 s."""
+
+MAX_LSP_HEAVY_REQUESTS = 4
+"""Requests whose work grows with the map (hovers) the language server works on at once, on
+threads of their own (the others wait; other requests are answered meanwhile)."""
+
+MAX_HOVER_CELLS = 100_000
+"""Most cells of a region a hover examines one by one (for its bounds, obstacles and first
+cells); a larger region's hover gives its size and says it was not examined (a region of a
+whole 1000 x 1000 map took seconds)."""
+
 MAX_READ_WAIT = 10.0
 """Seconds a pipe, FIFO or device may take to send a whole mission before it is refused."""
 
@@ -91,7 +105,24 @@ MAX_TRUTH_TABLE_ATOMS = 12
 """Most atoms lint enumerates a truth table over; a larger guarantee is not checked."""
 
 MAX_GRID_POINTS = 1000
-"""Most points a campaign's --perturb grid may have."""
+"""Most points a campaign's --perturb grid may have (checked on the product of the keys'
+level counts, before the grid is expanded)."""
+
+MAX_CAMPAIGN_RUNS = 1_000_000
+"""Most runs one campaign may plan: missions x grid points x --runs, checked before any run
+is planned (3 keys x 1000 levels, or --runs 1e6 on a grid, ran out of memory planning)."""
+
+MAX_RECORD_LINE_BYTES = 1024 * 1024
+"""Longest line `--resume` reads from a campaign's runs.jsonl (a run's line is about 1 kB):
+a longer one is damage, refused before it is held in memory."""
+
+MAX_SCHEDULER_WAIT = 10.0
+"""Seconds a Dask scheduler may take to accept the connection, to answer the handshake, and
+to name itself, each: Client's own timeout covers only the TCP connect."""
+
+MAX_IN_FLIGHT_PER_WORKER = 4
+"""Runs a campaign keeps submitted per Dask worker; the rest wait on the client (a million
+futures at once would load the scheduler with all of them)."""
 
 MAX_START_CELLS = 64
 """W707 asks whether the start meets every liveness guarantee only for starts this small."""
@@ -136,6 +167,9 @@ about 1 MB)."""
 MAX_STORE_ENTRIES = 200_000
 """Answers kept per section of a fingerprint (about 20 MB); past that, new ones are not
 saved."""
+MAX_STORE_SECTION_BYTES = 64 * 2**20
+"""Largest section file of the feasibility store read back (MAX_STORE_ENTRIES take about
+20 MB): a larger one is damage, ignored unread."""
 
 MAX_SEPARATION_STATES = 200_000
 """The largest DFTS (states) the assumption checks (E610, W711) run on: 0.3 s on the

@@ -1,18 +1,22 @@
 """A recorded closed-loop run: what `simulate` writes and `monitor` reads.
 
 Files in a run directory:
-  trajectory.npz  arrays `times` (T,), `positions` (T, r, 2), `velocities` (T, r, 2),
-                  `target_cells` (T, 2), `target_formations` (T,), `valuations` (T,),
-                  `qp_modes` (T,): what each control step was, a code of `controller.program.QpMode`
+  trajectory.npz  arrays `times` (T,), `positions` (T, r, 2), `velocities` (T, r, 2) (the
+                  commanded ones), `actual_velocities` (T, r, 2) (the robots' own, as the
+                  plant reports them), `target_cells` (T, 2), `target_formations` (T,),
+                  `valuations` (T,), `qp_modes` (T,): what each control step was, a code of
+                  `controller.program.QpMode`
   trajectory.csv  the same, one row per sample, inputs by name
   word.jsonl      one letter of the abstract word per line (see `Letter`)
-  run.json        metadata: mission, dt, formation and input names, valuations, counters
+  run.json        metadata: mission, dt, formation and input names, valuations, counters,
+                  the plant (`PlantInfo`)
 """
 
 from __future__ import annotations
 
 import csv
 import json
+import math
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -23,6 +27,11 @@ from swarmspec import files
 from swarmspec.controller.program import QP_MODES as QP_MODES
 from swarmspec.formula import Value
 from swarmspec.mission import Cell
+
+TRAJECTORY, TRAJECTORY_CSV = "trajectory.npz", "trajectory.csv"
+WORD, META = "word.jsonl", "run.json"
+FILES = (TRAJECTORY, TRAJECTORY_CSV, WORD, META)
+"""The files `save` writes in a run directory."""
 
 
 @dataclass(frozen=True)
@@ -75,6 +84,35 @@ class Letter:
 
 
 @dataclass(frozen=True)
+class PlantInfo:
+    """What a run flew on (`simulation.plants`): the plant, its parameters, its speed envelope."""
+
+    name: str = "ideal"
+    speed_overshoot: float = 0.0
+    """The plant's declared envelope: its robots' actual speed stays within
+    (1 + speed_overshoot) max_speed while every command is within max_speed."""
+    parameters: tuple[tuple[str, float | str], ...] = ()
+
+    def to_json(self) -> dict[str, object]:
+        return {"name": self.name, "speed_overshoot": self.speed_overshoot,
+                "parameters": dict(self.parameters)}
+
+    @staticmethod
+    def from_json(d: object) -> PlantInfo:
+        """The plant of run.json's "plant" (a ValueError naming what is malformed)."""
+        if not isinstance(d, dict) or not isinstance(d.get("parameters", {}), dict):
+            raise ValueError('"plant" must be an object with "name", "speed_overshoot" and '
+                             '"parameters" (an object)')
+        overshoot = d.get("speed_overshoot")
+        if isinstance(overshoot, bool) or not isinstance(overshoot, (int, float)) \
+                or not math.isfinite(overshoot) or overshoot < 0:
+            raise ValueError(f'"plant": "speed_overshoot" must be a number >= 0, not '
+                             f'{json.dumps(overshoot)[:40]}')
+        return PlantInfo(str(d.get("name")), float(overshoot),
+                         tuple(sorted(d.get("parameters", {}).items())))
+
+
+@dataclass(frozen=True)
 class Run:
     mission_file: str
     source_sha256: str
@@ -94,6 +132,10 @@ class Run:
     assumption_violations: int
     qp_modes: np.ndarray | None = None
     """(T,) per sample, an index into QP_MODES (None in records written before it existed)."""
+    actual_velocities: np.ndarray | None = None
+    """(T, r, 2) the robots' velocity at each sample as the plant reports it, where
+    `velocities` are the commands (None in records written before it existed)."""
+    plant: PlantInfo = PlantInfo()
 
     def qp_mode_counts(self) -> dict[str, int] | None:
         """Samples per QP mode, or None when the record has no modes."""
@@ -121,10 +163,12 @@ def save(run: Run, directory: Path) -> None:
               "valuations": run.valuation_index}
     if run.qp_modes is not None:
         arrays["qp_modes"] = run.qp_modes
-    with files.replacing(directory / "trajectory.npz") as npz:
+    if run.actual_velocities is not None:
+        arrays["actual_velocities"] = run.actual_velocities
+    with files.replacing(directory / TRAJECTORY) as npz:
         np.savez_compressed(npz, allow_pickle=False, **arrays)
-    _write_csv(run, directory / "trajectory.csv")
-    with files.replacing_text(directory / "word.jsonl") as out:
+    _write_csv(run, directory / TRAJECTORY_CSV)
+    with files.replacing_text(directory / WORD) as out:
         for letter in run.word:
             out.write(json.dumps(letter.to_json(), sort_keys=True) + "\n")
     meta = {
@@ -138,8 +182,9 @@ def save(run: Run, directory: Path) -> None:
         "qp_failures": run.qp_failures,
         "assumption_violations": run.assumption_violations,
         "qp_modes": run.qp_mode_counts(),
+        "plant": run.plant.to_json(),
     }
-    files.write_text(directory / "run.json", json.dumps(meta, indent=1, sort_keys=True) + "\n")
+    files.write_text(directory / META, json.dumps(meta, indent=1, sort_keys=True) + "\n")
 
 
 def _write_csv(run: Run, path: Path) -> None:
@@ -164,10 +209,10 @@ def _write_csv(run: Run, path: Path) -> None:
 
 
 def load(directory: Path) -> Run:
-    meta = json.loads((directory / "run.json").read_text(encoding="utf-8"))
-    arrays = np.load(directory / "trajectory.npz")
+    meta = json.loads((directory / META).read_text(encoding="utf-8"))
+    arrays = np.load(directory / TRAJECTORY)
     word = tuple(Letter.from_json(json.loads(line)) for line in
-                 (directory / "word.jsonl").read_text(encoding="utf-8").splitlines() if line)
+                 (directory / WORD).read_text(encoding="utf-8").splitlines() if line)
     return Run(
         mission_file=meta["mission_file"], source_sha256=meta["source_sha256"], dt=meta["dt"],
         formation_names=tuple(meta["formation_names"]), input_names=tuple(meta["input_names"]),
@@ -176,4 +221,7 @@ def load(directory: Path) -> Run:
         target_cells=arrays["target_cells"], target_formations=arrays["target_formations"],
         valuation_index=arrays["valuations"], word=word, qp_solves=meta["qp_solves"],
         qp_failures=meta["qp_failures"], assumption_violations=meta["assumption_violations"],
-        qp_modes=arrays["qp_modes"] if "qp_modes" in arrays.files else None)
+        qp_modes=arrays["qp_modes"] if "qp_modes" in arrays.files else None,
+        actual_velocities=(arrays["actual_velocities"] if "actual_velocities" in arrays.files
+                           else None),
+        plant=PlantInfo.from_json(meta["plant"]) if "plant" in meta else PlantInfo())

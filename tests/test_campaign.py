@@ -23,7 +23,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from swarmspec import monitor, pipeline
+from swarmspec import files, monitor, pipeline
 from swarmspec.campaign import perturb
 from swarmspec.campaign.execute import ExecuteError, OnDask, Serial
 from swarmspec.campaign.run import Campaign, run
@@ -86,6 +86,26 @@ def test_perturb_lists_ranges_and_grid() -> None:
 def test_perturb_errors_say_what_to_write(option: str, message: str) -> None:
     with pytest.raises(perturb.PerturbError, match=message.replace("?", r"\?")):
         perturb.parse([option])
+
+
+def test_levels_equal_to_six_digits_get_labels_of_their_own() -> None:
+    """`:g` labels merged 0.1000001 and 0.1000002 into one point of the summary."""
+    grid = perturb.parse(["noise=0.1000001,0.1000002", "rate=50"])
+    labels = [perturb.label(p) for p in perturb.points(grid)]
+    assert labels == ["noise=0.1000001 rate=50", "noise=0.1000002 rate=50"]
+    assert perturb.label((("lag", 0.05),)) == "lag=0.05"  # short where that is exact
+    lines = [{"file": "m", "point": label, "mission": "m", "run": 0, "seed": 1,
+              "verdict": "pass", "perturbation": dict(p), "duration_s": 4.0, "dt_s": 0.01}
+             for label, p in zip(labels, perturb.points(grid), strict=True)]
+    groups = summarize(lines, [("m", label) for label in labels])
+    assert [g.point for g in groups] == labels
+
+
+def test_a_range_too_fine_to_count_is_a_clean_error() -> None:
+    with pytest.raises(perturb.PerturbError, match="too many levels; at most 1000"):
+        perturb.parse(["noise=0:1:1e-320"])
+    with pytest.raises(perturb.PerturbError, match="1,112 levels; at most 1000"):
+        perturb.parse(["noise=0:1:0.0009"])
 
 
 def test_perturb_levels_are_checked_against_dt() -> None:
@@ -244,8 +264,11 @@ def test_a_record_is_not_overwritten_nor_resumed_as_another_campaign(
     assert outcome.ran == 6 and outcome.resumed == 0
     with pytest.raises(StoreError, match="already holds a campaign; pass --resume"):
         Store(tmp_path, _campaign(target).header(), resume=False)
-    with pytest.raises(StoreError, match="runs: 3 then, 4 now"):
-        Store(tmp_path, _campaign(target, runs=4).header(), resume=True)
+    other = Campaign((target,), 3, 12, DURATION, 0.01, {"noise": (0.0, 0.01)})
+    with pytest.raises(StoreError, match="seed: 11 then, 12 now"):
+        Store(tmp_path, other.header(), resume=True)
+    with Store(tmp_path, _campaign(target, runs=4).header(), resume=True) as more:
+        assert more.changed == ("runs: 3 then, 4 now",)  # more runs of the same campaign
     again = run(_campaign(target), tmp_path, Serial(), resume=True, draw=False)
     assert again.ran == 0 and again.resumed == 6 and again.groups == outcome.groups
 
@@ -331,7 +354,8 @@ def test_campaign_command_end_to_end(tmp_path: Path, repo_root: Path,
     assert "2 mission(s) x 2 perturbation point(s) x 2 run(s) = 8 runs" in printed
     assert "repeat one alone with" in printed and "--perturb noise=0.02" in printed
     assert {p.name for p in out.iterdir()} == {FILE, "summary.json", "summary.txt",
-                                               "distributions.png", "failure_rate.png"}
+                                               "distributions.png", "failure_rate.png",
+                                               files.MANIFEST}
     summary = json.loads((out / "summary.json").read_text("utf-8"))
     assert [(g["mission"], g["point"]) for g in summary] == [
         ("paper_case", "nominal"), ("paper_case", "noise=0.02"),

@@ -9,14 +9,20 @@ user's; an output folder that cannot be written. docs/robustness.md lists them.
 
 from __future__ import annotations
 
+import contextlib
 import errno
+import http.server
 import json
 import os
 import re
 import resource
 import shutil
+import signal
+import socket
 import subprocess
 import sys
+import threading
+import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any, NoReturn
@@ -24,7 +30,7 @@ from typing import Any, NoReturn
 import jsonschema
 import pytest
 
-from swarmspec import locations, pipeline
+from swarmspec import files, locations, pipeline
 from swarmspec.abstraction import outcomes
 from swarmspec.campaign.store import FILE, Store
 from swarmspec.cli import main
@@ -201,11 +207,16 @@ def test_a_full_disk_leaves_the_previous_run(mission: Path, capsys: pytest.Captu
     assert temporaries(mission.parent) == []
 
 
+RUN_LINE = {"file": "m.swarm", "mission": "m", "point": "nominal", "run": 0, "seed": 7,
+            "verdict": "pass", "perturbation": {}, "duration_s": 4.0, "dt_s": 0.01}
+"""The fields every run line of a campaign record holds (`store.LINE_FIELDS`)."""
+
+
 def test_resume_never_truncates_the_campaign_record(tmp_path: Path,
                                                     monkeypatch: pytest.MonkeyPatch) -> None:
     head = {"swarmspec_campaign": 1, "runs": 2}
     record = tmp_path / FILE
-    whole = json.dumps(head) + "\n" + json.dumps({"file": "m", "point": "", "run": 0}) + "\n"
+    whole = json.dumps(head) + "\n" + json.dumps(RUN_LINE) + "\n"
     record.write_text(whole + '{"file": "m", "poi', encoding="utf-8")  # cut off by a kill
     before = record.read_bytes()
     with monkeypatch.context() as patch:
@@ -483,3 +494,392 @@ def test_a_read_only_output_folder_is_refused(blocked: Path,
     finally:
         locked.chmod(0o700)
     assert code == 2 and "cannot create files in locked: Permission denied" in err
+
+
+# --- 7. campaigns: sizes checked before they are expanded ---------------------------------
+
+HUGE: dict[str, tuple[tuple[str, ...], str]] = {
+    "3 keys x 1000 levels": (("--perturb", "noise=0:0.999:0.001", "--perturb",
+                              "actuation=0:0.999:0.001", "--perturb", "lag=0:0.999:0.001"),
+                             "the --perturb grid has 1,000,000,000 points (1000 noise x 1000 "
+                             "actuation x 1000 lag); at most 1,000"),
+    "--runs 1e6 on a grid": (("--runs", "1000000", "--perturb", "noise=0,0.01"),
+                             "= 2,000,000 runs; a campaign plans at most 1,000,000: lower "
+                             "--runs"),
+    "a step of 1e-320": (("--perturb", "noise=0:1:1e-320"),
+                         "--perturb noise=0:1:1e-320: too many levels; at most 1000"),
+}
+
+
+@pytest.mark.parametrize("case", list(HUGE))
+def test_a_huge_campaign_is_refused_before_it_is_planned(case: str, mission: Path) -> None:
+    """In a child under a 2 GB limit: before the fix these planned, and ran out of memory
+    (or raised OverflowError)."""
+    options, message = HUGE[case]
+    done = swarmspec("campaign", "m.swarm", "--workers", "0", "--out", "c", *options,
+                     cwd=mission.parent, timeout=60)
+    assert done.returncode == 2 and message in done.stderr, done.stderr
+    assert "Traceback" not in done.stderr and "I701" not in done.stderr  # nothing compiled
+    assert not (mission.parent / "c").exists()
+
+
+# --- 8. the scheduler: probed with a deadline on the Dask handshake -----------------------
+
+@contextlib.contextmanager
+def _silent_listener() -> Iterator[str]:
+    """A TCP server on 127.0.0.1 that accepts every connection and never sends a byte."""
+    server = socket.create_server(("127.0.0.1", 0))
+    held: list[socket.socket] = []
+
+    def accept() -> None:
+        with contextlib.suppress(OSError):
+            while True:
+                held.append(server.accept()[0])
+
+    threading.Thread(target=accept, daemon=True).start()
+    try:
+        yield f"tcp://127.0.0.1:{server.getsockname()[1]}"
+    finally:
+        server.close()
+        for conn in held:
+            conn.close()
+
+
+@contextlib.contextmanager
+def _http_listener() -> Iterator[str]:
+    """A tiny HTTP server on 127.0.0.1 (what port 8787, the dashboard, is)."""
+    class Quiet(http.server.BaseHTTPRequestHandler):
+        def log_message(self, *args: Any) -> None:
+            pass
+
+    server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), Quiet)
+    threading.Thread(target=server.serve_forever, daemon=True).start()
+    try:
+        yield f"tcp://127.0.0.1:{server.server_port}"
+    finally:
+        server.shutdown()
+        server.server_close()
+
+
+PEERS: dict[str, tuple[Callable[[], contextlib.AbstractContextManager[str]], str]] = {
+    "accepts, never answers": (_silent_listener, "accepts connections but did not answer the "
+                               "Dask handshake within 2 s"),
+    "an HTTP server": (_http_listener, "did not answer the Dask handshake within 2 s"),
+    "tls://": (lambda: contextlib.nullcontext("tls://127.0.0.1:8786"),
+               "a tls:// scheduler needs the cluster's certificates"),
+    "ucx://": (lambda: contextlib.nullcontext("ucx://127.0.0.1:8786"),
+               "a ucx:// scheduler needs UCX"),
+}
+
+
+@pytest.mark.parametrize("peer", list(PEERS))
+def test_a_scheduler_that_is_not_dask_is_a_clear_error_in_seconds(
+        peer: str, mission: Path, capsys: pytest.CaptureFixture[str],
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """Before, a silent peer hung the campaign past 300 s (the timeout covered only the TCP
+    connect), and the others gave tracebacks; now the probe comes before any compile."""
+    from swarmspec.campaign import execute
+
+    monkeypatch.setattr(execute, "MAX_SCHEDULER_WAIT", 2.0)
+    monkeypatch.setattr(pipeline, "synthesize", no_work)
+    listener, message = PEERS[peer]
+    with listener() as address:
+        start = time.monotonic()
+        code, _, err = cli(capsys, "campaign", "m.swarm", "--scheduler", address, "--runs",
+                           "1", "--out", "c")
+        took = time.monotonic() - start
+    assert code == 2 and message in err and address in err, err
+    assert took < 10, took
+    assert not (mission.parent / "c").exists()
+
+
+@pytest.mark.slow  # starts a LocalCluster in a child process
+def test_ctrl_c_stops_a_campaign_and_its_workers_without_a_traceback(mission: Path) -> None:
+    """SIGINT to the whole process group, as a terminal sends it: each worker printed a
+    traceback before."""
+    out = mission.parent / "c"
+    proc = subprocess.Popen([*COMMAND, "campaign", "m.swarm", "--runs", "40", "--duration", "20",
+                             "--workers", "2", "--out", str(out), "--no-figures"],
+                            cwd=mission.parent, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 120
+        while not (out / FILE).exists() and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert (out / FILE).exists(), "no run finished"
+        os.killpg(proc.pid, signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
+    assert "the same command with --resume runs the rest" in err
+
+
+# --- 9. --resume on a damaged runs.jsonl ----------------------------------------------------
+
+@pytest.fixture(scope="module")
+def finished(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, bytes]:
+    """A finished campaign of 2 runs: the mission's path (absolute, as the record names it)
+    and the record's bytes."""
+    folder = tmp_path_factory.mktemp("finished")
+    path = folder / "m.swarm"
+    shutil.copyfile(PAPER, path)
+    assert main(["campaign", str(path), "--runs", "2", "--workers", "0", "--duration", "4",
+                 "--no-figures", "--out", str(folder / "c")]) == 0
+    return path, (folder / "c" / FILE).read_bytes()
+
+
+def _lines_edited(edit: Callable[[dict[str, Any]], object]) -> Callable[[Path, bytes], str]:
+    """A damage: line 2 (the first run) replaced by `edit` of it, as JSON."""
+    def damage(record: Path, whole: bytes) -> str:
+        head, first, *rest = whole.splitlines(keepends=True)
+        line = json.loads(first)
+        record.write_bytes(b"".join([head, json.dumps(edit(line)).encode() + b"\n", *rest]))
+        return f"{record}:2: "
+    return damage
+
+
+def _raw_line(text: bytes) -> Callable[[Path, bytes], str]:
+    def damage(record: Path, whole: bytes) -> str:
+        head, _, *rest = whole.splitlines(keepends=True)
+        record.write_bytes(b"".join([head, text + b"\n", *rest]))
+        return f"{record}:2: "
+    return damage
+
+
+def _without(key: str) -> Callable[[dict[str, Any]], object]:
+    return lambda line: {k: v for k, v in line.items() if k != key}
+
+
+def _replaced(record: Path, make: Callable[[Path], None]) -> str:
+    record.unlink()
+    make(record)
+    return f"{record}: cannot resume from it: "
+
+
+DAMAGED: dict[str, tuple[Callable[[Path, bytes], str], str]] = {
+    "not UTF-8": (_raw_line(b'{"file": "\xff\xfe"}'), "not UTF-8 text (byte 11 of the line)"),
+    "not JSON": (_raw_line(b'{"file": '), "column 10: not JSON"),
+    "a list": (_lines_edited(lambda line: [line]), "a run line is a JSON object, not [{"),
+    "a number": (_raw_line(b"42"), "a run line is a JSON object, not 42"),
+    "no verdict": (_lines_edited(_without("verdict")), "the run line has no 'verdict'"),
+    "NaN": (_lines_edited(lambda line: {**line, "min_separation": float("nan")}),
+            "NaN is not a number JSON allows"),
+    "run as text": (_lines_edited(lambda line: {**line, "run": "0"}),
+                    "'run' must be an integer, not \"0\""),
+    "true as a run": (_lines_edited(lambda line: {**line, "run": True}),
+                      "'run' must be an integer, not true"),
+    "1e400": (_raw_line(b'{"min_separation": 1e400}'), "the run line has no 'file'"),
+    "verdict unknown": (_lines_edited(lambda line: {**line, "verdict": "maybe"}),
+                        "'verdict' must be one of pass, fail, error"),
+    "failures a list": (_lines_edited(lambda line: {**line, "failures": []}),
+                        "'failures' must be an object, not []"),
+    "deep": (_raw_line(b"[" * 100_000 + b"]" * 100_000), "nested more than 32 deep"),
+    "a line of 2 MB": (_raw_line(b" " * 2 * 2**20), "a line longer than 1,048,576 bytes"),
+    "a header of another kind": (lambda r, w: (r.write_bytes(b'{"a": 1}\n' + w), f"{r}:1: ")[1],
+                                 "no campaign header; this is not a campaign record"),
+    "a folder": (lambda r, w: _replaced(r, Path.mkdir), "it is a folder, not a regular file"),
+    "/dev/zero": (lambda r, w: _replaced(r, lambda p: p.symlink_to("/dev/zero")),
+                  "it is a character device, not a regular file"),
+    "a FIFO": (lambda r, w: _replaced(r, os.mkfifo), "it is a named pipe (FIFO), not a regular "
+               "file"),
+}
+
+
+@pytest.mark.slow  # a child process per case (a FIFO or /dev/zero could hang or fill memory)
+@pytest.mark.parametrize("damage", list(DAMAGED))
+def test_resume_names_the_first_bad_line_of_a_damaged_record(
+        damage: str, finished: tuple[Path, bytes], tmp_path: Path) -> None:
+    path, whole = finished
+    record = tmp_path / "c" / FILE
+    record.parent.mkdir()
+    record.write_bytes(whole)
+    make, message = DAMAGED[damage]
+    where = make(record, whole)
+    done = swarmspec("campaign", str(path), "--runs", "2", "--workers", "0", "--duration", "4",
+                     "--no-figures", "--out", str(tmp_path / "c"), "--resume", cwd=tmp_path)
+    assert done.returncode == 2, done.stderr
+    assert f"error: {where}" in done.stderr and message in done.stderr, done.stderr
+    assert "Traceback" not in done.stderr
+    if damage not in ("a header of another kind", "a folder", "/dev/zero", "a FIFO"):
+        assert "delete that line" in done.stderr
+
+
+@pytest.mark.slow  # campaign runs
+def test_resume_with_more_runs_runs_only_the_new_ones(finished: tuple[Path, bytes],
+                                                      tmp_path: Path,
+                                                      capsys: pytest.CaptureFixture[str]
+                                                      ) -> None:
+    """Issue 26: `--resume` with a larger --runs said "0 run(s) on nothing left to run"."""
+    path, whole = finished
+    record = tmp_path / "c" / FILE
+    record.parent.mkdir()
+    record.write_bytes(whole)
+    argv = ("campaign", str(path), "--workers", "0", "--duration", "4", "--no-figures",
+            "--out", str(tmp_path / "c"), "--resume")
+    code, out, _ = cli(capsys, *argv, "--runs", "3")
+    assert code == 0
+    assert f"resuming {record} (runs: 2 then, 3 now): 2 of 3 run(s) recorded, 1 to run" in out
+    assert "1 run(s) on this process" in out and "2 already recorded" in out
+    after = record.read_bytes()
+    assert after.splitlines()[1:3] == whole.splitlines()[1:3]  # the runs there are kept
+    assert json.loads(after.splitlines()[0])["runs"] == 3
+    assert sorted(json.loads(x)["run"] for x in after.splitlines()[1:]) == [0, 1, 2]
+    code, out, _ = cli(capsys, *argv, "--runs", "3")
+    assert code == 0 and "nothing left to run: all 3 run(s) were already recorded" in out
+    code, out, _ = cli(capsys, *argv, "--runs", "1")
+    assert code == 0 and "2 recorded run(s) are not part of this campaign" in out
+    summary = json.loads((tmp_path / "c" / "summary.json").read_text("utf-8"))
+    assert [g["runs"] for g in summary] == [1]
+    assert len(record.read_bytes().splitlines()) == 4  # nothing dropped from the record
+
+
+# --- 10. damaged feasibility store files: treated as absent, with a warning ---------------
+
+@pytest.fixture(scope="module")
+def stored(tmp_path_factory: pytest.TempPathFactory) -> dict[str, bytes]:
+    """The store's section files after one check of the paper's mission, by folder/name."""
+    home = tmp_path_factory.mktemp("store")
+    done = subprocess.run([*COMMAND, "check", str(PAPER)], env={**os.environ,
+                          "SWARMSPEC_HOME": str(home), outcomes.SWITCH: "on"},
+                          capture_output=True, text=True, timeout=300, check=False)
+    assert done.returncode == 0, done.stderr
+    found = (home / "cache" / "feasibility").glob("*/*.json")
+    return {f"{p.parent.name}/{p.name}": p.read_bytes() for p in found}
+
+
+def _swapped(data: bytes) -> bytes:
+    """The verdicts true and false swapped, the recorded hash left as it was."""
+    return data.replace(b"true", b"T").replace(b"false", b"true").replace(b"T", b"false")
+
+
+def _sparse(path: Path, size: int) -> None:
+    """A file of `size` zero bytes that takes no room on disk."""
+    with path.open("wb") as fh:
+        fh.truncate(size)
+
+
+STORE_DAMAGE: dict[str, tuple[Callable[[Path, bytes], object], str]] = {
+    "200,000 deep": (lambda p, d: p.write_bytes(b"[" * 200_000 + b"]" * 200_000),
+                     "not a section of the store (lists and objects nested more than 32 deep)"),
+    "answers 200,000 deep": (lambda p, d: p.write_bytes(d.partition(b"\n")[0] + b"\n"
+                                                        + b"[" * 200_000),
+                             "its answers do not match the hash it records"),
+    "true and false swapped": (lambda p, d: p.write_bytes(_swapped(d)),
+                               "its answers do not match the hash it records"),
+    "cut short": (lambda p, d: p.write_bytes(d[:len(d) // 2]),
+                  "its answers do not match the hash it records"),
+    "a FIFO": (lambda p, d: os.mkfifo(p), "cannot read it: it is a named pipe (FIFO)"),
+    "/dev/zero": (lambda p, d: p.symlink_to("/dev/zero"),
+                  "cannot read it: it is a character device"),
+    "100 MB": (lambda p, d: _sparse(p, 100 * 2**20), "cannot read it: it holds 104,857,600 "
+               "bytes, more than the 67,108,864 accepted"),
+}
+
+
+@pytest.mark.slow  # two checks in a child each (a FIFO could hang, /dev/zero fill memory)
+@pytest.mark.parametrize("damage", list(STORE_DAMAGE))
+def test_a_damaged_store_section_is_ignored_with_a_warning(
+        damage: str, stored: dict[str, bytes], tmp_path: Path) -> None:
+    """Before: a RecursionError in every later check, a hang, MemoryError, or the swapped
+    verdicts trusted."""
+    sections = tmp_path / "cache" / "feasibility"
+    for name, data in stored.items():
+        (sections / name).parent.mkdir(parents=True, exist_ok=True)
+        (sections / name).write_bytes(data)
+    damaged = [sections / name for name in stored if name.endswith("/outcome.json")
+               or name.endswith("/failure.json")]
+    make, message = STORE_DAMAGE[damage]
+    for path in damaged:
+        data = path.read_bytes()
+        path.unlink()
+        make(path, data)
+    env = {**os.environ, "SWARMSPEC_HOME": str(tmp_path), outcomes.SWITCH: "on"}
+    start = time.monotonic()
+    done = subprocess.run([*COMMAND, "check", str(PAPER)], env=env, capture_output=True,
+                          text=True, timeout=300, check=False, preexec_fn=lambda: resource.
+                          setrlimit(resource.RLIMIT_AS, (2 * 2**30, 2 * 2**30)))
+    assert done.returncode == 0 and "Traceback" not in done.stderr, done.stderr
+    assert time.monotonic() - start < 120
+    read = [path for path in damaged if f"{path}: warning: {message}" in done.stderr]
+    assert read, done.stderr  # (a fingerprint the check no longer asks for is not read)
+    assert "the feasibility store ignores it" in done.stderr
+    if damage not in ("a FIFO", "/dev/zero"):  # a special file is never replaced
+        for path in read:  # the next save replaced it with the answers simulated again
+            assert outcomes._answers(path.read_bytes()), path
+    again = subprocess.run([*COMMAND, "check", str(PAPER)], env=env, capture_output=True,
+                           text=True, timeout=300, check=False)
+    assert again.returncode == 0 and "Traceback" not in again.stderr
+    if damage not in ("a FIFO", "/dev/zero"):
+        assert "warning" not in again.stderr, again.stderr
+    assert temporaries(tmp_path) == []
+
+
+# --- 11. a run folder holds only its own run's files --------------------------------------
+
+@pytest.mark.slow  # simulations with figures
+def test_a_reused_run_folder_keeps_no_figures_of_the_previous_run(
+        mission: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    run = mission.parent / "run"
+    code, _, _ = cli(capsys, "simulate", "m.swarm", "--duration", "4", "--out", "run", "--plot")
+    assert code in (0, 1)
+    assert {"run.png", "strip.png", "abstract.png"} <= {p.name for p in run.iterdir()}
+    (run / "notes.txt").write_text("mine\n")  # the user's: never removed
+    (run / "strip.png").write_bytes(b"edited by the user")  # changed since: kept
+    code, _, _ = cli(capsys, "simulate", "m.swarm", "--duration", "4", "--seed", "3",
+                     "--out", "run")
+    assert code in (0, 1)
+    assert sorted(p.name for p in run.iterdir()) == sorted(
+        ["trajectory.npz", "trajectory.csv", "word.jsonl", "run.json", "report.json",
+         "notes.txt", "strip.png", files.MANIFEST])
+    assert (run / "strip.png").read_bytes() == b"edited by the user"
+    manifest = json.loads((run / files.MANIFEST).read_text("utf-8"))
+    assert sorted(manifest["files"]) == ["report.json", "run.json", "trajectory.csv",
+                                         "trajectory.npz", "word.jsonl"]
+
+
+# --- 12. scenarios: late events named, big files in bounded memory -----------------------
+
+LATE = """{"description": "two events after a 4 s run",
+ "events": [
+   {"time": 1, "set": {"battery": false}},
+   {"time": 500,
+    "set": {"battery": true}},
+   {"time": 90, "set": {"battery": false}}
+ ]}
+"""
+
+
+def test_scenario_events_after_the_run_are_named_with_their_line(
+        mission: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    (mission.parent / "late.json").write_text(LATE)
+    code, _, err = cli(capsys, "simulate", "m.swarm", "--inputs", "late.json", "--duration",
+                       "4", "--out", "run")
+    assert code in (0, 1)
+    assert ("late.json:6: warning: the event at t = 90 s comes after the run's end (4 s) and "
+            "is never applied; give a --duration of at least 90 s") in err
+    assert "late.json:4: warning: the event at t = 500 s" in err
+    assert "late.json:3:" not in err
+
+
+@pytest.mark.slow  # validating 4 MB of events takes 10-20 s
+def test_a_4_mb_scenario_of_bad_events_stays_in_bounded_memory(mission: Path) -> None:
+    """Every schema error of the file was kept and sorted: 481 MB at its peak for this file
+    before, 134 MB (of which about 130 MB the child's imports) now."""
+    events = [{"time": k * 0.01, "set": {"batery": 1}} for k in range(97_000)]
+    scenario = mission.parent / "big.json"
+    scenario.write_text(json.dumps({"events": events}))
+    assert 4_000_000 < scenario.stat().st_size <= 4 * 2**20  # just under the size limit
+    proc = subprocess.Popen([*COMMAND, "simulate", "m.swarm", "--inputs", "big.json", "--out",
+                             "run"], cwd=mission.parent, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True)
+    _, status, usage = os.wait4(proc.pid, 0)
+    assert proc.stderr is not None
+    err = proc.stderr.read()
+    proc.stderr.close()
+    assert os.waitstatus_to_exitcode(status) == 2 and "Traceback" not in err
+    assert "big.json: events[0].set: unknown input 'batery' (did you mean 'battery'?)" in err
+    assert len([line for line in err.splitlines() if "big.json:" in line]) == 10
+    assert usage.ru_maxrss < 250 * 1024, f"peak {usage.ru_maxrss / 1024:.0f} MB"

@@ -3,6 +3,7 @@ changes nothing else, whatever state it is in."""
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 from importlib import util
@@ -40,6 +41,20 @@ def _stored(home: Path) -> list[Path]:
     paths = sorted((home / "cache" / "feasibility").glob("*/*.json"))
     assert paths, "the store holds no file: the check wrote nothing to it"
     return paths
+
+
+def _answers(path: Path) -> dict[str, object]:
+    """The answers of a section file: its second line (the first holds their hash)."""
+    answers = json.loads(path.read_bytes().partition(b"\n")[2])
+    assert isinstance(answers, dict)
+    return answers
+
+
+def _write_answers(path: Path, answers: dict[str, object]) -> None:
+    """A section file holding `answers`, with their hash, as the store writes one."""
+    body = json.dumps(answers, sort_keys=True).encode() + b"\n"
+    head = json.dumps({"format": outcomes.FORMAT, "sha256": hashlib.sha256(body).hexdigest()})
+    path.write_bytes(head.encode() + b"\n" + body)
 
 
 def _mission(text: str, name: str = "m.swarm") -> Mission:
@@ -94,10 +109,8 @@ def test_the_fingerprint_is_what_every_answer_shares() -> None:
 def test_a_damaged_store_is_ignored(damage: str, home: Path) -> None:
     expected = _record(PAPER)
     for path in _stored(home):
-        if damage == "garbage values":
-            data = json.loads(path.read_text("utf-8"))
-            data["answers"] = {k: ["x", 1, None] for k in data["answers"]}
-            path.write_text(json.dumps(data), "utf-8")
+        if damage == "garbage values":  # with a hash that matches: decoded with care
+            _write_answers(path, {k: ["x", 1, None] for k in _answers(path)})
         else:
             path.write_text(damage, "utf-8")
     assert _record(PAPER) == expected
@@ -153,7 +166,7 @@ def test_checks_writing_the_store_at_once_leave_it_sound(
                              env=env) for p in paths for _ in range(2)]
     assert all(run.wait(timeout=600) == 0 for run in runs)
     for path in _stored(home):
-        assert isinstance(json.loads(path.read_text("utf-8"))["answers"], dict)
+        assert outcomes._answers(path.read_bytes())  # whole, and its hash matches
     warm = [_record(t) for t in texts]
     monkeypatch.setenv(outcomes.SWITCH, "off")
     assert [_record(t) for t in texts] == warm
@@ -202,7 +215,7 @@ def test_every_key_names_its_formations(home: Path) -> None:
     _record(PAPER)
     names = {"horizon", "vertical", "triangle"}  # first in every key of every section
     for path in _stored(home):
-        for text in json.loads(path.read_text("utf-8"))["answers"]:
+        for text in _answers(path):
             key = ast.literal_eval(text)
             assert {key[0], key[1]} <= names, (path.name, key)
 

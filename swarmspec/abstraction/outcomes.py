@@ -32,6 +32,15 @@ it when it is written again.)
 
 `SWARMSPEC_FEASIBILITY_STORE=off` in the environment turns it off. A file that cannot be
 read or written is treated as empty: the store only saves time.
+
+Nothing read back is trusted as it is: a section file is two lines, a header holding the
+SHA-256 of the second, the answers, and is used only while that hash matches (verdicts
+swapped in an editor, or a file cut short, were trusted before). Each file is read only if
+it is a regular file (`files.open_regular`: a FIFO hung `check`) of at most
+MAX_STORE_SECTION_BYTES (/dev/zero filled the memory), and its nesting is checked without
+recursion before it is parsed (200,000 levels crashed every later `check` with a
+RecursionError). A damaged section is treated as absent, with a warning on standard error,
+and replaced by the next save.
 """
 
 from __future__ import annotations
@@ -51,11 +60,18 @@ from importlib import util
 from pathlib import Path
 
 from swarmspec import files, locations
-from swarmspec.limits import MAX_STORE_BYTES, MAX_STORE_ENTRIES, MAX_STORE_FINGERPRINTS
+from swarmspec.limits import (
+    MAX_JSON_DEPTH,
+    MAX_STORE_BYTES,
+    MAX_STORE_ENTRIES,
+    MAX_STORE_FINGERPRINTS,
+    MAX_STORE_SECTION_BYTES,
+)
 from swarmspec.mission import Mission
 
-FORMAT = 1
-"""Bumped when the file layout or the meaning of a key changes."""
+FORMAT = 2
+"""Bumped when the file layout or the meaning of a key changes (2: a section is a header
+line with the hash of its answers, then the answers)."""
 DECIDING = ("swarmspec.abstraction.feasibility", "swarmspec.abstraction.moves")
 """The modules that produce the stored answers (`moves` the outcomes, `feasibility` the
 verdicts, groups and assignments): they, and every swarmspec module they import
@@ -216,7 +232,7 @@ def _read_scans(where: Path, scanner: str) -> dict[str, Scan]:
     """The scans saved by an earlier process, if this very scanner (outcomes.py, by its
     hash) made them; each is used only while its module's bytes still match its stamp."""
     try:
-        data = json.loads(where.read_text(encoding="utf-8"))
+        data = _json(files.read_bounded(where, MAX_STORE_SECTION_BYTES))
     except (OSError, ValueError):
         return {}
     if not isinstance(data, dict) or data.get("format") != FORMAT \
@@ -324,21 +340,65 @@ def _text(key: Key) -> str:
     return repr(key)
 
 
+def _json(data: bytes) -> object:
+    """Parsed JSON, at most MAX_JSON_DEPTH deep (checked first, without recursion); a
+    ValueError otherwise."""
+    if files.too_deep(data, MAX_JSON_DEPTH):
+        raise ValueError(f"lists and objects nested more than {MAX_JSON_DEPTH} deep")
+    return json.loads(data)
+
+
 def _read(path: Path) -> dict[str, Stored]:
+    """The answers of the section file at `path`; {} when there is none, when another
+    version of the store wrote it, and, with a warning, when it is damaged."""
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError):
+        return _answers(files.read_bounded(path, MAX_STORE_SECTION_BYTES))
+    except FileNotFoundError:
         return {}
-    if not isinstance(data, dict) or data.get("format") != FORMAT:
-        return {}
-    answers = data.get("answers")
-    return answers if isinstance(answers, dict) else {}
+    except OSError as exc:
+        _warn(path, f"cannot read it: {exc.strerror or exc}")
+    except ValueError as exc:
+        _warn(path, str(exc))
+    return {}
+
+
+def _answers(data: bytes) -> dict[str, Stored]:
+    """The answers of a section file's bytes ({} for another format); a ValueError saying
+    what is wrong with them."""
+    head, newline, body = data.partition(b"\n")
+    try:
+        header = _json(head)
+    except ValueError as exc:
+        raise ValueError(f"not a section of the store ({exc})") from None
+    if not isinstance(header, dict) or header.get("format") != FORMAT:
+        return {}  # an older layout is no damage: its fingerprint is simply not used any more
+    if not newline or header.get("sha256") != hashlib.sha256(body).hexdigest():
+        raise ValueError("its answers do not match the hash it records (edited, or cut short)")
+    answers = _json(body)
+    if not isinstance(answers, dict) or not all(isinstance(v, list) for v in answers.values()):
+        raise ValueError("its answers are not a JSON object of lists")
+    return answers
+
+
+_warned: set[Path] = set()
+
+
+def _warn(path: Path, problem: str) -> None:
+    """Say once per process that the section file at `path` is ignored, and why."""
+    if path not in _warned:
+        _warned.add(path)
+        print(f"{path}: warning: {problem}; the feasibility store ignores it (it only saves "
+              "time: those moves are simulated again, and the next save replaces the file)",
+              file=sys.stderr)
 
 
 def _write(path: Path, new: dict[str, Stored]) -> dict[str, Stored]:
     """Add `new` to the file at `path` (atomically); what it holds afterwards."""
     merged = {**_read(path), **new}
-    files.write_text(path, json.dumps({"format": FORMAT, "answers": merged}, sort_keys=True))
+    body = json.dumps(merged, sort_keys=True).encode("utf-8") + b"\n"
+    header = json.dumps({"format": FORMAT, "sha256": hashlib.sha256(body).hexdigest()},
+                        sort_keys=True).encode("utf-8")
+    files.write_bytes(path, header + b"\n" + body)
     return merged
 
 

@@ -8,12 +8,26 @@ once; runs are submitted as tasks and yielded as they finish, in whatever order.
 Workers need only swarmspec's dependencies: when a worker cannot import this very
 swarmspec (none installed, or another version), the client's own package is uploaded
 to it as a zip (`Client.upload_file`), so every worker runs the code the client runs.
+
+A scheduler is probed before the client connects (`probe_scheduler`): the TCP connect, the
+Dask handshake and an `identity` request, each within MAX_SCHEDULER_WAIT, so a peer that
+accepts and never answers, or answers in another protocol (HTTP), is a clear error in
+seconds rather than a hang (Client's own timeout covers only the connect). The local
+cluster's workers start with Ctrl-C ignored: the terminal sends SIGINT to every process in
+its group, and each worker printed a traceback; the client catches it and closes them.
+Runs are submitted a few per worker at a time (MAX_IN_FLIGHT_PER_WORKER), not all at once.
 """
 
 from __future__ import annotations
 
+import asyncio
+import contextlib
+import itertools
 import logging
+import signal
+import socket
 import tempfile
+import threading
 import zipfile
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
@@ -21,6 +35,10 @@ from typing import Any
 
 from swarmspec.campaign.spec import RunSpec, Target
 from swarmspec.campaign.worker import run_one
+from swarmspec.limits import MAX_IN_FLIGHT_PER_WORKER, MAX_SCHEDULER_WAIT
+
+DEFAULT_PORT = 8786
+"""The port `dask scheduler` listens on unless told otherwise (8787 is its dashboard)."""
 
 Line = dict[str, Any]
 
@@ -87,10 +105,10 @@ class OnDask:
     """Runs on a Dask cluster: a LocalCluster by default, or the one at `scheduler`."""
 
     def __init__(self, workers: int | None = None, scheduler: str | None = None,
-                 connect_timeout: float = 10.0) -> None:
+                 connect_timeout: float | None = None) -> None:
         self._workers = workers
         self._scheduler = scheduler
-        self._timeout = connect_timeout
+        self._timeout = MAX_SCHEDULER_WAIT if connect_timeout is None else connect_timeout
         self._client: Any = None
         self._cluster: Any = None
         self.shipped = False
@@ -124,16 +142,19 @@ class OnDask:
 
         try:
             # loopback only; the scheduler's HTTP server always runs, so give it a free port
-            self._cluster = LocalCluster(n_workers=self._workers, threads_per_worker=1,
-                                         processes=True, host="127.0.0.1",
-                                         dashboard_address="127.0.0.1:0",
-                                         silence_logs=logging.ERROR)
+            with _interrupt_ignored():  # inherited by the worker processes it starts
+                self._cluster = LocalCluster(n_workers=self._workers, threads_per_worker=1,
+                                             processes=True, host="127.0.0.1",
+                                             dashboard_address="127.0.0.1:0",
+                                             silence_logs=logging.ERROR)
         except (OSError, RuntimeError, TimeoutError) as exc:
             raise ExecuteError(f"cannot start a local Dask cluster ({exc}); try fewer "
                                "--workers, or --workers 0 to run in this process") from None
         return self._cluster
 
     def _connect(self, client_type: Any) -> Any:
+        assert self._scheduler is not None
+        probe_scheduler(self._scheduler, self._timeout)
         try:
             client = client_type(self._scheduler, timeout=self._timeout)
         except (OSError, TimeoutError, ValueError) as exc:
@@ -163,20 +184,105 @@ class OnDask:
         from distributed import as_completed
 
         sent = [self._client.scatter(t, broadcast=True) for t in targets]
-        futures = [self._client.submit(run_one, sent[s.mission], s, pure=False) for s in specs]
+        waiting = iter(specs)
+        running: set[Any] = set()
+
+        def submit(count: int) -> list[Any]:
+            new = [self._client.submit(run_one, sent[s.mission], s, pure=False)
+                   for s in itertools.islice(waiting, count)]
+            running.update(new)
+            return new
+
+        finished = as_completed(submit(max(1, self.workers) * MAX_IN_FLIGHT_PER_WORKER))
         try:
-            for future in as_completed(futures):
+            for future in finished:
                 line = future.result()
+                running.discard(future)
                 future.release()
+                for more in submit(1):
+                    finished.add(more)
                 yield line
         finally:
-            self._client.cancel(futures)
+            self._client.cancel(list(running))
 
     def __exit__(self, *exc: object) -> None:
         if self._client is not None:
             self._client.close()
         if self._cluster is not None:
             self._cluster.close()
+
+
+@contextlib.contextmanager
+def _interrupt_ignored() -> Iterator[None]:
+    """SIGINT ignored while the block runs (processes started meanwhile keep ignoring it);
+    only the main thread can change it, elsewhere nothing changes."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+SCHEMES = {
+    "tls": "a tls:// scheduler needs the cluster's certificates, which 'swarmspec campaign' "
+           "does not take: reach it over tcp:// (a scheduler started with --protocol tcp, or "
+           "an SSH tunnel to it)",
+    "ucx": "a ucx:// scheduler needs UCX, which 'swarmspec campaign' does not set up: start "
+           "the scheduler with --protocol tcp and give its tcp:// address",
+}
+"""Why a scheduler address of another protocol than tcp:// is refused, by protocol."""
+
+
+def probe_scheduler(address: str, timeout: float | None = None) -> None:
+    """Return when a Dask scheduler answers at `address`; an ExecuteError naming the address
+    and what to do otherwise, within about 2 x `timeout` (MAX_SCHEDULER_WAIT)."""
+    from distributed.comm.addressing import parse_address, parse_host_port
+
+    timeout = MAX_SCHEDULER_WAIT if timeout is None else timeout
+    scheme, location = parse_address(address)
+    if scheme != "tcp":
+        why = SCHEMES.get(scheme, f"'swarmspec campaign' reaches schedulers over tcp:// only, "
+                          f"not {scheme}://")
+        raise ExecuteError(f"--scheduler {address}: {why}; e.g. --scheduler tcp://HOST:"
+                           f"{DEFAULT_PORT}")
+    try:
+        host, port = parse_host_port(location, DEFAULT_PORT)
+        socket.create_connection((host, port), timeout=timeout).close()
+    except (OSError, ValueError) as exc:
+        raise ExecuteError(f"cannot reach a Dask scheduler at {address} ({exc}); start one "
+                           f"with 'dask scheduler' and workers with 'dask worker {address}'"
+                           ) from None
+    try:
+        identity = asyncio.run(asyncio.wait_for(_identity(address, timeout), timeout))
+    except TimeoutError:
+        raise ExecuteError(f"{address} accepts connections but did not answer the Dask "
+                           f"handshake within {timeout:g} s: it is not a Dask scheduler (or "
+                           f"one too busy to answer); check the address and port (a scheduler "
+                           f"listens on {DEFAULT_PORT}, its dashboard on 8787)") from None
+    except Exception as exc:  # noqa: BLE001 (whatever a peer of another protocol sends)
+        raise ExecuteError(f"{address} answered, but not as a Dask scheduler ("
+                           f"{type(exc).__name__}: {str(exc)[:120]}); check the address and "
+                           f"port (a scheduler listens on {DEFAULT_PORT}, its dashboard, an "
+                           "HTTP server, on 8787)") from None
+    kind = identity.get("type") if isinstance(identity, dict) else None
+    if kind != "Scheduler":
+        raise ExecuteError(f"{address} is a Dask {kind or 'peer'}, not a scheduler; give the "
+                           "address the scheduler printed ('Scheduler at: tcp://...')")
+
+
+async def _identity(address: str, timeout: float) -> Any:
+    """The answer of the Dask peer at `address` to `identity`, after the handshake."""
+    from distributed.comm.core import connect
+
+    comm = await connect(address, timeout=timeout)
+    try:
+        await comm.write({"op": "identity", "reply": True})
+        return await comm.read()
+    finally:
+        comm.abort()
 
 
 Executor = Serial | OnDask

@@ -23,7 +23,7 @@ import numpy as np  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
 from swarmspec import files  # noqa: E402
-from swarmspec.campaign.perturb import KEYS, PERTURBATIONS  # noqa: E402
+from swarmspec.campaign.perturb import KEYS, PERTURBATIONS, exact  # noqa: E402
 from swarmspec.campaign.summary import Group  # noqa: E402
 
 Line = Mapping[str, Any]
@@ -98,7 +98,7 @@ def failure_rate(groups: Sequence[Group], path: Path) -> Path | None:
         curves: dict[tuple[str, str], list[tuple[float, float, float]]] = {}
         for g in groups:
             levels = dict(g.levels)
-            others = " ".join(f"{k}={v:g}" for k, v in g.levels if k != key)
+            others = " ".join(f"{k}={exact(v)}" for k, v in g.levels if k != key)
             curves.setdefault((g.mission, others), []).append(
                 (levels.get(key, nominal), g.failure_rate, g.unsafe_rate))
         for (mission, others), points in curves.items():

@@ -74,11 +74,14 @@ def _values(key: str, text: str) -> tuple[float, ...]:
         if step <= 0 or stop < start:
             raise PerturbError(f"--perturb {key}={text}: a range needs STEP > 0 and "
                                "STOP >= START")
-        count = int(math.floor((stop - start) / step + 1e-9)) + 1
-        if count > MAX_GRID_POINTS:
-            raise PerturbError(f"--perturb {key}={text}: {count} levels; at most "
-                               f"{MAX_GRID_POINTS}")
-        return tuple(round(start + i * step, 12) for i in range(count))
+        # counted in floats first: a tiny step (1e-320) makes the quotient infinite, and
+        # int() of it raised OverflowError
+        levels = (stop - start) / step + 1.0 + 1e-9
+        if not levels <= MAX_GRID_POINTS + 1:
+            many = f"{math.floor(levels):,}" if math.isfinite(levels) else "too many"
+            raise PerturbError(f"--perturb {key}={text}: {many} levels; at most "
+                               f"{MAX_GRID_POINTS}: use a larger STEP")
+        return tuple(round(start + i * step, 12) for i in range(math.floor(levels)))
     if not text:
         raise PerturbError(f"--perturb {key}=: give a level, e.g. {key}=0.01")
     return tuple(_number(key, p) for p in text.split(","))
@@ -108,11 +111,18 @@ def parse(options: Iterable[str]) -> dict[str, tuple[float, ...]]:
 def points(grid: Mapping[str, Sequence[float]]) -> list[Levels]:
     """Every point of the grid (the product of the keys' levels), in a stable order."""
     keys = [k for k in KEYS if k in grid]
-    combos = list(itertools.product(*(grid[k] for k in keys)))
-    if len(combos) > MAX_GRID_POINTS:
-        raise PerturbError(f"the --perturb grid has {len(combos)} points; at most "
-                           f"{MAX_GRID_POINTS}")
-    return [normal(zip(keys, combo, strict=True)) for combo in combos]
+    count = size(grid)
+    if count > MAX_GRID_POINTS:  # counted, not expanded: 3 keys x 1000 levels is 10^9
+        raise PerturbError(f"the --perturb grid has {count:,} points ("
+                           + " x ".join(f"{len(grid[k])} {k}" for k in keys)
+                           + f"); at most {MAX_GRID_POINTS:,}: give fewer levels")
+    return [normal(zip(keys, combo, strict=True))
+            for combo in itertools.product(*(grid[k] for k in keys))]
+
+
+def size(grid: Mapping[str, Sequence[float]]) -> int:
+    """How many points the grid has, without expanding it."""
+    return math.prod(len(levels) for levels in grid.values())
 
 
 def normal(levels: Iterable[tuple[str, float]]) -> Levels:
@@ -136,8 +146,16 @@ def check(levels: Levels, dt: float) -> None:
 
 
 def label(levels: Levels) -> str:
-    """`noise=0.01 rate=50`, or `nominal`."""
-    return " ".join(f"{k}={v:g}" for k, v in levels) or "nominal"
+    """`noise=0.01 rate=50`, or `nominal`: distinct levels always get distinct labels."""
+    return " ".join(f"{k}={exact(v)}" for k, v in levels) or "nominal"
+
+
+def exact(value: float) -> str:
+    """`value` as `:g` writes it (50, 0.01) when that reads back as `value`, else in full:
+    `:g` keeps 6 digits, so 0.1000001 and 0.1000002 both read 0.1, and the summary, which
+    groups runs by label, merged their runs into one point."""
+    short = f"{value:g}"
+    return short if float(short) == value else repr(value)
 
 
 def cli_args(levels: Levels) -> list[str]:

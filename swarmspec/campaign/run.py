@@ -15,6 +15,7 @@ from swarmspec.campaign import perturb, store
 from swarmspec.campaign.execute import Executor
 from swarmspec.campaign.spec import RunSpec, Target, plan
 from swarmspec.campaign.summary import Group, render, summarize
+from swarmspec.simulation.plants import IDEAL, PlantSpec
 
 SUMMARY_JSON, SUMMARY_TEXT = "summary.json", "summary.txt"
 
@@ -29,6 +30,7 @@ class Campaign:
     duration: float
     dt: float
     grid: Mapping[str, tuple[float, ...]] = field(default_factory=dict)
+    plant: PlantSpec = IDEAL
 
     @property
     def points(self) -> list[perturb.Levels]:
@@ -36,11 +38,12 @@ class Campaign:
 
     def specs(self) -> list[RunSpec]:
         return plan(self.targets, self.points, self.runs, self.seed, duration=self.duration,
-                    dt=self.dt)
+                    dt=self.dt, plant=self.plant)
 
     def header(self) -> dict[str, Any]:
         return store.header(self.targets, runs=self.runs, seed=self.seed,
-                            duration=self.duration, dt=self.dt, grid=self.grid)
+                            duration=self.duration, dt=self.dt, grid=self.grid,
+                            plant=self.plant.to_json())
 
     def order(self) -> list[tuple[str, str]]:
         """(file, point) of every group, in the summary's order."""
@@ -66,15 +69,18 @@ class Outcome:
 
 def run(campaign: Campaign, out: Path, executor: Executor, *, resume: bool = False,
         progress: Callable[[int, int], None] | None = None,
-        draw: bool = True) -> Outcome:
+        draw: bool = True, tell: Callable[[str], None] | None = None) -> Outcome:
     """Run what is not yet in `out/runs.jsonl`, appending each line as its run finishes;
-    `progress(done, total)` is told at the start and after every run."""
+    `progress(done, total)` is told at the start and after every run, `tell` what a
+    resume finds."""
     specs = campaign.specs()
     start = time.perf_counter()
     with store.Store(out, campaign.header(), resume=resume) as record:
         planned = {store.spec_key(campaign.targets, s) for s in specs}
         todo = [s for s in specs if store.spec_key(campaign.targets, s) not in record.done]
         resumed, where = len(specs) - len(todo), "nothing left to run"
+        if resume and tell is not None:
+            tell(_resuming(record, len(specs), len(todo), len(record.done - planned)))
         if progress is not None:
             progress(resumed, len(specs))
         if todo:
@@ -93,8 +99,21 @@ def run(campaign: Campaign, out: Path, executor: Executor, *, resume: bool = Fal
         from swarmspec.campaign.figures import figures as draw_figures
 
         figures = tuple(draw_figures(lines, groups, out))
+    # figures of an earlier pass (drawn then, not now) must not sit beside this summary
+    files.keep_only(out, [out / store.FILE, out / SUMMARY_JSON, out / SUMMARY_TEXT, *figures])
     return Outcome(out, len(specs), resumed, len(todo), time.perf_counter() - start, where,
                    groups, figures)
+
+
+def _resuming(record: store.Store, total: int, todo: int, outside: int) -> str:
+    """What --resume does, in one line."""
+    changed = f" ({'; '.join(record.changed)})" if record.changed else ""
+    text = (f"resuming {record.path}{changed}: {total - todo} of {total} run(s) recorded, "
+            f"{todo} to run")
+    if outside:
+        text += (f"; {outside} recorded run(s) are not part of this campaign: kept in the "
+                 "record, left out of the summary")
+    return text
 
 
 def write_summary(out: Path, groups: Sequence[Group]) -> None:

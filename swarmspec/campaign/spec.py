@@ -16,7 +16,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from swarmspec.campaign.perturb import Levels
+from swarmspec.limits import MAX_CAMPAIGN_RUNS
 from swarmspec.mission import Mission
+from swarmspec.simulation.plants import IDEAL, PlantSpec
+
+
+class PlanError(ValueError):
+    """A campaign too large to plan (the message says what to make smaller)."""
 
 
 @dataclass(frozen=True)
@@ -45,7 +51,19 @@ class RunSpec:
     seed: int
     duration: float
     dt: float
+    plant: PlantSpec = IDEAL
 
+
+def planned_runs(missions: int, points: int, runs: int) -> int:
+    """How many runs a campaign of this shape plans: a PlanError past MAX_CAMPAIGN_RUNS,
+    asked before any run is planned (a million runs on a grid ran out of memory)."""
+    total = missions * points * runs
+    if total > MAX_CAMPAIGN_RUNS:
+        raise PlanError(f"{missions} mission(s) x {points:,} perturbation point(s) x "
+                        f"{runs:,} run(s) = {total:,} runs; a campaign plans at most "
+                        f"{MAX_CAMPAIGN_RUNS:,}: lower --runs or give fewer --perturb levels "
+                        "(or split the campaign into several --out folders)")
+    return total
 
 
 def run_seed(seed: int, index: int) -> int:
@@ -55,8 +73,9 @@ def run_seed(seed: int, index: int) -> int:
 
 
 def plan(targets: Sequence[Target], grid_points: Sequence[Levels], runs: int, seed: int, *,
-         duration: float, dt: float) -> list[RunSpec]:
-    """Every run, mission by mission, point by point, in run order."""
+         duration: float, dt: float, plant: PlantSpec = IDEAL) -> list[RunSpec]:
+    """Every run, mission by mission, point by point, in run order (all on `plant`)."""
+    planned_runs(len(targets), len(grid_points), runs)
     seeds = [run_seed(seed, i) for i in range(runs)]
-    return [RunSpec(m, levels, i, seeds[i], duration, dt)
+    return [RunSpec(m, levels, i, seeds[i], duration, dt, plant)
             for m in range(len(targets)) for levels in grid_points for i in range(runs)]

@@ -9,7 +9,8 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from swarmspec.campaign.perturb import Levels, cli_args, normal
+from swarmspec.campaign.perturb import Levels, cli_args, exact, normal
+from swarmspec.simulation.plants import PlantSpec
 
 Line = Mapping[str, Any]
 
@@ -69,12 +70,20 @@ class Group:
                 "reproduce": list(self.reproduce)}
 
 
+def _plant_args(plant: object) -> list[str]:
+    """The options that fly a run line's plant (none for the ideal plant, never recorded)."""
+    if not isinstance(plant, dict):
+        return []
+    lag = plant.get("lag")
+    return PlantSpec(str(plant.get("name")), float(lag) if lag is not None else None).cli_args()
+
+
 def reproduce(line: Line) -> str:
     """The command that repeats this run alone."""
     levels = normal(line["perturbation"].items())
     words = ["swarmspec", "simulate", line["file"], "--seed", str(line["seed"]),
-             "--duration", f"{line['duration_s']:g}", "--dt", f"{line['dt_s']:g}",
-             *cli_args(levels)]
+             "--duration", exact(line["duration_s"]), "--dt", exact(line["dt_s"]),
+             *cli_args(levels), *_plant_args(line.get("plant"))]
     return shlex.join(words)
 
 

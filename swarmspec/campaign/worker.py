@@ -57,10 +57,13 @@ def run_one(target: Target, spec: RunSpec) -> dict[str, Any]:
         "point": label(spec.levels), "perturbation": dict(spec.levels), "run": spec.index,
         "seed": spec.seed, "duration_s": spec.duration, "dt_s": spec.dt,
     }
+    plant = spec.plant.to_json()
+    if plant is not None:  # the ideal plant's lines read as those written before plants
+        line["plant"] = plant
     try:
         run = simulate(_module(target), target.mission, RandomEnvironment(seed=spec.seed),
                        duration=spec.duration, dt=spec.dt,
-                       disturbance=disturbance(spec.levels, spec.seed))
+                       disturbance=disturbance(spec.levels, spec.seed), plant=spec.plant)
         line.update(measure(target.mission, run))
     except Exception as exc:  # noqa: BLE001 (one broken run must not end the campaign)
         line.update(verdict="error", error=f"{type(exc).__name__}: {exc}")

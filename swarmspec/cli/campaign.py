@@ -12,10 +12,10 @@ from typing import Any
 
 from swarmspec import locations, pipeline
 from swarmspec.campaign import perturb
-from swarmspec.campaign.execute import ExecuteError, OnDask, Serial
+from swarmspec.campaign.execute import ExecuteError, OnDask, Serial, probe_scheduler
 from swarmspec.campaign.run import SUMMARY_JSON, SUMMARY_TEXT, Campaign, Outcome
 from swarmspec.campaign.run import run as run_campaign
-from swarmspec.campaign.spec import Target
+from swarmspec.campaign.spec import PlanError, Target, planned_runs
 from swarmspec.campaign.store import FILE, StoreError
 from swarmspec.campaign.summary import render
 from swarmspec.cli.common import (
@@ -35,12 +35,14 @@ from swarmspec.cli.common import (
 from swarmspec.cli.output import Output
 from swarmspec.controller.params import Param
 from swarmspec.simulation.disturbance import Disturbance
+from swarmspec.simulation.plants import PLANTS, PlantSpec
 
 EXAMPLES = """\
 examples:
   swarmspec campaign specs/paper_case.swarm --runs 1000
   swarmspec campaign specs/paper_case.swarm --runs 50 --perturb noise=0:0.01:0.002
   swarmspec campaign specs/*.swarm --perturb rate=50,20 --perturb lag=0.05
+  swarmspec campaign specs/paper_case.swarm --runs 20 --plant lag --lag 0.2
   swarmspec campaign specs/paper_case.swarm --scheduler tcp://head-node:8786 --runs 5000
   swarmspec campaign specs/paper_case.swarm --runs 1000 --out study --resume
 exit status: 0 every run satisfies its mission, 1 some run does not (or errors),
@@ -60,6 +62,27 @@ def add_perturb_option(p: argparse.ArgumentParser, *, grid: bool) -> None:
     p.add_argument("--perturb", action="append", default=[], metavar="KEY=VALUE",
                    help=f"a disturbance, KEY={values} (repeatable): {PERTURB_HELP}; "
                         "see docs/campaign.md")
+
+
+LAG = Param(None, "time constant of --plant lag", unit="s", minimum=0.0, exclusive=True,
+            maximum=10.0)
+
+
+def add_plant_options(p: argparse.ArgumentParser) -> None:
+    """`--plant NAME` and `--lag SECONDS`, shared with `simulate` so a campaign's run repeats
+    alone."""
+    p.add_argument("--plant", choices=PLANTS, default="ideal",
+                   help="what flies the commands: ideal (x += dt u, default), lag (a "
+                        "first-order velocity lag) or crazyflie (crazyflow's Crazyflie model, "
+                        "the extra swarmspec[crazyflie]); see docs/flying.md")
+    p.add_argument("--lag", type=in_range(LAG), metavar="SECONDS",
+                   help=f"time constant of --plant lag ({LAG.range_text()}; default: the "
+                        "mission's velocity_lag)")
+
+
+def plant_spec(args: argparse.Namespace) -> PlantSpec:
+    """The plant of --plant and --lag (`PlantSpec.problem` says whether it can fly)."""
+    return PlantSpec(args.plant, args.lag)
 
 
 def disturbance(options: list[str], seed: int, dt: float) -> Disturbance | None | int:
@@ -93,6 +116,7 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     add_duration(p, "simulated seconds per run")
     add_dt(p, "simulation time step")
     add_perturb_option(p, grid=True)
+    add_plant_options(p)
     where = p.add_mutually_exclusive_group()
     where.add_argument("--workers", type=in_range(WORKERS), metavar="N",
                        help="worker processes of the local cluster (default: one per "
@@ -128,13 +152,16 @@ class _Bar:
 
 
 def _options(args: argparse.Namespace) -> dict[str, tuple[float, ...]] | int:
-    """The perturbation grid (an exit code if it is bad). The other numbers were checked by
-    argparse (`in_range`), --duration against --dt by `simulation_problem`."""
+    """The perturbation grid (an exit code if it, or the campaign's size, is bad), before
+    any mission is compiled. The other numbers were checked by argparse (`in_range`),
+    --duration against --dt by `simulation_problem`."""
     try:
         grid = perturb.parse(args.perturb)
-        for levels in perturb.points(grid):
+        points = perturb.points(grid)
+        planned_runs(len(args.files), len(points), args.runs)
+        for levels in points:
             perturb.check(levels, args.dt)
-    except perturb.PerturbError as exc:
+    except (perturb.PerturbError, PlanError) as exc:
         error(str(exc))
         return EXIT_CANNOT_RUN
     return grid
@@ -163,14 +190,23 @@ def default_out(targets: list[Target]) -> Path:
 
 def _report(outcome: Outcome) -> None:
     rate = outcome.ran / outcome.wall_s if outcome.wall_s > 0 else 0.0
-    print(f"{outcome.ran} run(s) on {outcome.where} in {outcome.wall_s:.1f} s "
-          f"({rate:.2f} runs/s)" + (f"; {outcome.resumed} already recorded"
-                                    if outcome.resumed else ""))
+    if outcome.ran:
+        print(f"{outcome.ran} run(s) on {outcome.where} in {outcome.wall_s:.1f} s "
+              f"({rate:.2f} runs/s)" + (f"; {outcome.resumed} already recorded"
+                                        if outcome.resumed else ""))
+    else:
+        print(f"nothing left to run: all {outcome.total} run(s) were already recorded "
+              "(a larger --runs, or more --perturb levels, adds runs)")
     print(render(outcome.groups))
     print(f"\nrecord: {outcome.out / FILE}; summary: {outcome.out / SUMMARY_TEXT}, "
           f"{outcome.out / SUMMARY_JSON}")
     if outcome.figures:
         print("figures: " + ", ".join(str(p) for p in outcome.figures))
+
+
+def _tell(message: str) -> None:
+    print(message)
+    sys.stdout.flush()  # before the progress bar and the runs' own output
 
 
 def _terminate(signum: int, frame: object) -> None:
@@ -197,21 +233,30 @@ def _campaign(args: argparse.Namespace) -> int:
     grid = _options(args)
     if isinstance(grid, int):
         return grid
-    problem = _folders_problem(Path(args.out) if args.out else None)
+    problem = plant_spec(args).problem(args.dt) \
+        or _folders_problem(Path(args.out) if args.out else None)
     if problem is not None:
         error(problem)
         return EXIT_CANNOT_RUN
+    if args.scheduler:
+        try:  # before the missions are compiled: a wrong address costs seconds, not minutes
+            probe_scheduler(args.scheduler)
+        except ExecuteError as exc:
+            error(str(exc))
+            return EXIT_CANNOT_RUN
     targets = _targets(args.files)
     if isinstance(targets, int):
         return targets
     for target in targets:
-        problem = simulation_problem(args.duration, args.dt, target.mission)
+        problem = simulation_problem(args.duration, args.dt, target.mission) \
+            or plant_spec(args).problem(args.dt, target.mission)
         if problem is not None:
             error(f"{target.mission.file}: {problem}")
             return EXIT_CANNOT_RUN
-    campaign = Campaign(tuple(targets), args.runs, args.seed, args.duration, args.dt, grid)
+    campaign = Campaign(tuple(targets), args.runs, args.seed, args.duration, args.dt, grid,
+                        plant_spec(args))
     out = Path(args.out) if args.out else default_out(targets)
-    total = len(campaign.specs())
+    total = len(targets) * len(campaign.points) * args.runs
     print(f"campaign: {len(targets)} mission(s) x {len(campaign.points)} perturbation "
           f"point(s) x {args.runs} run(s) = {total} runs, recorded in {out / FILE}")
     sys.stdout.flush()
@@ -219,7 +264,7 @@ def _campaign(args: argparse.Namespace) -> int:
     bar = _Bar()
     try:
         outcome = run_campaign(campaign, out, executor, resume=args.resume, progress=bar,
-                               draw=not args.no_figures)
+                               draw=not args.no_figures, tell=_tell)
     except (StoreError, ExecuteError) as exc:
         error(str(exc))
         return EXIT_CANNOT_RUN

@@ -10,6 +10,7 @@ silently ignored or overridden.
 from __future__ import annotations
 
 import difflib
+import heapq
 import json
 import re
 from collections.abc import Iterable, Sequence
@@ -19,6 +20,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from swarmspec import files
 from swarmspec import formula as fm
 from swarmspec.formula import Value
 from swarmspec.limits import MAX_FILE_BYTES, MAX_JSON_DEPTH, MAX_PROBLEMS
@@ -51,6 +53,17 @@ class ScenarioEnvironment:
 
     initial_values: Inputs
     events: list[tuple[float, Inputs]]
+    file: str = ""
+    lines: tuple[int, ...] = ()
+    """The line of each of `events` in `file`, as loaded (for messages)."""
+
+    def late(self, duration: float) -> list[str]:
+        """A warning for each event after the run's end: it would never take effect."""
+        return [f"{self.file}:{line}: warning: the event at t = {time:g} s comes after the "
+                f"run's end ({duration:g} s) and is never applied; give a --duration of at "
+                f"least {time:g} s, or drop the event"
+                for (time, _), line in zip(self.events, self.lines, strict=False)
+                if time > duration]
 
     def initial(self, admissible: Sequence[Inputs]) -> Inputs:
         return _closest(self.initial_values, admissible)
@@ -85,26 +98,36 @@ def mission_schema(mission: Mission) -> dict[str, Any]:
 
 
 
-_BRACKET_OR_STRING = re.compile(r'"(?:\\.|[^"\\])*"|[\[\]{}]')
+_TOKEN = re.compile(r'"(?:\\.|[^"\\])*"|[\[\]{}:\n]')
 
 
-def _too_deep(text: str) -> bool:
-    depth = 0
-    for match in _BRACKET_OR_STRING.finditer(text):
+def _event_lines(text: str) -> list[int]:
+    """The line of each element of the top-level `events` list of the valid JSON `text`, in
+    file order (Python's parser gives no positions)."""
+    lines: list[int] = []
+    line, depth, key, previous, inside = 1, 0, None, "", False
+    for match in _TOKEN.finditer(text):
         token = match.group()
-        if token in "[{":
+        if token == "\n":
+            line += 1
+        elif token in "[{":
             depth += 1
-            if depth > MAX_JSON_DEPTH:
-                return True
+            inside = inside or (depth == 2 and token == "[" and key == "events")
+            if inside and depth == 3:
+                lines.append(line)
         elif token in "]}":
+            inside = inside and depth != 2
             depth -= 1
-    return False
+        elif token == ":" and depth == 1:
+            key = json.loads(previous)
+        previous = token  # (a string holds no raw line break in valid JSON)
+    return lines
 
 
 def _parse(text: str, name: str) -> object:
     """JSON with no duplicate keys, no NaN or Infinity (Python's json takes both) and at most
     MAX_JSON_DEPTH levels."""
-    if _too_deep(text):
+    if files.too_deep(text, MAX_JSON_DEPTH):
         raise ScenarioError(f"{name}: not valid JSON for a scenario: lists and objects nested "
                             f"more than {MAX_JSON_DEPTH} levels deep")
     def pairs(items: list[tuple[str, Any]]) -> dict[str, Any]:
@@ -185,11 +208,13 @@ def _validate(data: object, mission: Mission, name: str) -> None:
     from jsonschema import Draft202012Validator
 
     validator = Draft202012Validator(mission_schema(mission))
-    errors = sorted(validator.iter_errors(data),
-                    key=lambda e: (len(e.absolute_path), [str(p) for p in e.absolute_path]))
+    # the first MAX_PROBLEMS only, never a list of all: each error keeps its part of the
+    # document, and a 4 MB file of bad events peaked at 585 MB
+    errors = heapq.nsmallest(MAX_PROBLEMS, validator.iter_errors(data),
+                             key=lambda e: (len(e.absolute_path),
+                                            [str(p) for p in e.absolute_path]))
     if errors:
-        raise ScenarioError("\n".join(f"{name}: {_problem(e, mission)}"
-                                      for e in errors[:MAX_PROBLEMS]))
+        raise ScenarioError("\n".join(f"{name}: {_problem(e, mission)}" for e in errors))
 
 
 def _fixed(inputs: Iterable[Input], initial: Inputs) -> dict[str, Value]:
@@ -245,6 +270,8 @@ def load_scenario(path: Path, mission: Mission) -> ScenarioEnvironment:
         raise ScenarioError("\n".join(problems[:MAX_PROBLEMS]))
     defaults = {i.name: (i.initial if i.initial is not None else i.domain[0])
                 for i in mission.inputs}
-    events = sorted(((float(e["time"]), dict(e["set"])) for e in data.get("events", [])),
-                    key=lambda e: e[0])
-    return ScenarioEnvironment({**defaults, **initial}, events)
+    timed = sorted(((float(e["time"]), line, dict(e["set"])) for e, line in
+                    zip(data.get("events", []), _event_lines(text), strict=True)),
+                   key=lambda e: (e[0], e[1]))
+    return ScenarioEnvironment({**defaults, **initial}, [(t, values) for t, _, values in timed],
+                               name, tuple(line for _, line, _ in timed))
