@@ -256,6 +256,7 @@ CODES: dict[str, str] = {
     "W406": "a position_noise too large for goal_tolerance or formation_tolerance",
     "W407": "a max_accel too low to reach max_speed within settle_time",
     "W408": "a formation that fills its cell to the edge, with no room for position error",
+    "W409": "two formations the formation_tolerance cannot tell apart",
     # E5xx: start and only
     "E501": "the start is on an obstacle",
     "E503": "the start region has no cells",

@@ -36,6 +36,7 @@ if TYPE_CHECKING:  # the later stages are imported where they run: `check` needs
     from swarmspec.monitor import MonitorReport
     from swarmspec.record import Run
     from swarmspec.simulation.disturbance import Disturbance
+    from swarmspec.simulation.plants import PlantSpec
     from swarmspec.simulation.simulate import Environment
     from swarmspec.synthesis import Progress, SynthesisResult
     from swarmspec.synthesis.reasons import Diagnosis
@@ -246,12 +247,14 @@ class Simulation:
 def simulate(mission: Mission, strategy: Strategy, environment: Environment, out: Path, *,
              duration: float, dt: float, progress: Callable[[float], None] | None = None,
              plot: bool = False, gif: bool = False,
-             disturbance: Disturbance | None = None) -> Simulation:
-    """Compile (cached by source and toolchain hash), run (under `disturbance`, if given),
-    save the record under `out`, monitor it, write `report.json` and, if asked, the
-    figures."""
+             disturbance: Disturbance | None = None,
+             plant: PlantSpec | None = None) -> Simulation:
+    """Compile (cached by source and toolchain hash), run (on `plant`, default the ideal one;
+    under `disturbance`, if given), save the record under `out`, monitor it, write
+    `report.json` and, if asked, the figures."""
     from swarmspec import monitor, record
     from swarmspec.codegen import emit
+    from swarmspec.simulation.plants import IDEAL
     from swarmspec.simulation.simulate import load_module
     from swarmspec.simulation.simulate import simulate as run_closed_loop
 
@@ -260,7 +263,8 @@ def simulate(mission: Mission, strategy: Strategy, environment: Environment, out
     module = load_module(module_path)
     t1 = time.perf_counter()
     run = run_closed_loop(module, mission, environment, duration=duration, dt=dt,
-                          progress=progress, disturbance=disturbance)
+                          progress=progress, disturbance=disturbance,
+                          plant=plant or IDEAL)
     t2 = time.perf_counter()
     record.save(run, out)
     report = monitor.check(mission, run)

@@ -193,3 +193,55 @@ def test_fuzzed_missions_whose_fix_is_beyond_the_search(name: str,
     assert main(["check", str(path)]) == 1
     out = capsys.readouterr().out
     assert "too slow" in out and "even settle_time 120 s, the longest tried, is not enough" in out
+
+
+def test_check_time_line_adds_up(capsys: pytest.CaptureFixture[str]) -> None:
+    """Issue 26: the stages summed to 0.7 s of a 4.2 s total. Every second of the total is
+    a stage or "other" now (the stages are rounded to 1 ms each)."""
+    assert main(["check", "specs/unrealizable/start_breaks_safety.swarm"]) == 1
+    line = next(x for x in capsys.readouterr().out.splitlines() if x.startswith("  time: "))
+    stages, total = line.removeprefix("  time: ").split("; total ")
+    seconds = [float(part.rsplit(" ", 2)[-2]) for part in stages.split(", ")]
+    assert "diagnose" in stages  # the reason class, found after synthesis
+    assert sum(seconds) == pytest.approx(float(total.removesuffix(" s")),
+                                         abs=0.001 * len(seconds) + 0.001)
+
+
+def test_check_quiet_leaves_out_infos(capsys: pytest.CaptureFixture[str]) -> None:
+    """Issue 26: I701 on `always !obstacle` printed five lines on every run."""
+    assert main(["check", "specs/unrealizable/start_breaks_safety.swarm"]) == 1
+    assert main(["check", "--quiet", "specs/paper_case.swarm"]) == 0
+    captured = capsys.readouterr()
+    assert "I701" not in captured.err and "realizable" in captured.out
+
+
+@pytest.mark.parametrize("command", ["lint", "fmt", "check", "explain", "compile", "graph",
+                                     "simulate", "demo"])
+def test_every_command_that_reads_a_mission_takes_stdin_filename(command: str) -> None:
+    """Issue 26: `--stdin-filename` was on lint, check and fmt only; `--quiet` is on all
+    of them that print diagnostics."""
+    from swarmspec.cli import build_parser
+
+    args = build_parser([command]).parse_args([command, "--stdin-filename", "a.swarm", "-"])
+    assert args.stdin_filename == "a.swarm"
+    if command != "fmt":
+        assert build_parser([command]).parse_args([command, "-q", "-"]).quiet
+
+
+def test_compile_stdin_is_named_by_stdin_filename(tmp_path: Path,
+                                                  capsys: pytest.CaptureFixture[str],
+                                                  monkeypatch: pytest.MonkeyPatch) -> None:
+    """Issue 26: `compile -` named its source `-`, and `compile --stdin-filename a.swarm -`
+    failed with argparse's message."""
+    text = Path("specs/paper_case.swarm").read_bytes()
+    monkeypatch.setattr(sys, "stdin", io.TextIOWrapper(io.BytesIO(text)))
+    out = tmp_path / "ctl.py"
+    assert main(["compile", "--stdin-filename", "a.swarm", "-q", "-", "-o", str(out)]) == 0
+    captured = capsys.readouterr()
+    assert captured.out.startswith(f"a.swarm: wrote {out}") and "I701" not in captured.err
+    assert 'SOURCE_FILE = "a.swarm"' in out.read_text("utf-8")
+
+
+def test_play_refuses_a_mission_on_stdin(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["play", "-"]) == 2
+    assert "play reads your moves from standard input" in capsys.readouterr().err

@@ -61,7 +61,18 @@ def test_lint_ok_errors_and_refusals_in_one_document(tmp_path: Path,
     assert doc["files"][1]["summary"]["error"] >= 1
     assert "no such file" in doc["files"][2]["message"]
     assert "not UTF-8" in doc["files"][3]["message"]
-    assert doc["error"] is None and doc["result"] is None
+    # exit code 2 always says why in `error`: here, the first file that cannot be read
+    assert doc["error"] == doc["files"][2]["message"] and doc["result"] is None
+
+
+def test_lint_missing_file_has_an_error(tmp_path: Path,
+                                        capsys: pytest.CaptureFixture[str]) -> None:
+    """Issue 26: `lint --format json` on a missing file gave exit code 2 with `error: null`."""
+    missing = tmp_path / "missing.swarm"
+    code, doc = document(capsys, "lint", "--format", "json", str(missing))
+    assert code == 2 and not doc["ok"]
+    assert doc["error"] is not None and str(missing) in doc["error"] \
+        and "no such file" in doc["error"]
 
 
 def test_lint_too_large_is_refused(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

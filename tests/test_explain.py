@@ -11,9 +11,9 @@ from swarmspec.frontend import load
 def test_why_missing_names_robot_and_cell() -> None:
     m = mission()
     assert explain.why_missing(m, (2, 1), "across") == \
-        "robot 1's disc at (2.50, 1.05) overlaps obstacle cell (2,0)"
+        "robot 0's disc at (2.50, 1.05) overlaps obstacle cell (2,0)"
     assert explain.why_missing(m, (0, 1), "along") == \
-        "robot 1's disc at (0.05, 1.50) leaves the workspace"
+        "robot 0's disc at (0.05, 1.50) leaves the workspace"
     assert explain.why_missing(m, (1, 1), "along") is None
     assert explain.why_missing(m, (1, 0), "along") == "cell (1,0) is an obstacle"
 

@@ -150,9 +150,12 @@ def test_play_with_the_strategy(monkeypatch: pytest.MonkeyPatch,
                                 capsys: pytest.CaptureFixture[str]) -> None:
     out = _play(monkeypatch, capsys, "specs/paper_case.swarm", "1\n2\nx\n2\n")
     assert "you set the inputs" in out
-    assert "step 0: the swarm goes to (0,0) vertical" in out
+    pursued = ("(pursuing specs/paper_case.swarm:58:1: 'guarantee always eventually "
+               "(goal & triangle)')")
+    assert f"step 0: the swarm moves: stay at (0,0) in vertical {pursued}" in out
     assert "pick a number from 1 to 2" in out
-    assert "step 2: the swarm goes to" in out and out.rstrip().endswith("stopped")
+    assert "step 2: the swarm moves: north to (0,2) in vertical" in out
+    assert out.rstrip().endswith("stopped")
 
 
 @pytest.mark.slow  # whole explain runs
@@ -202,3 +205,31 @@ def test_check_warns_when_the_swarm_can_force_a_broken_assumption(
 def test_play_steps_are_checked(capsys: pytest.CaptureFixture[str], steps: str) -> None:
     assert main(["play", "specs/paper_case.swarm", "--steps", steps]) == 2
     assert "argument --steps" in capsys.readouterr().err
+
+
+def test_explain_names_the_safety_guarantee_false_at_the_start(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    """Issue 26: "no move the safety guarantees allow" hid that the start itself breaks a
+    safety guarantee: the reason names it, its line and the atoms' values there."""
+    assert main(["explain", f"{UNREAL}/start_breaks_safety.swarm"]) == 1
+    reason = capsys.readouterr().out.splitlines()[1]
+    assert reason.startswith("  reason: initial state losing: at the start (0,0) line the "
+                             "safety guarantee 'always (home -> column)' (line 30) is "
+                             "already false: home = true, column = false")
+    code, doc = document(capsys, "explain", "--format", "json",
+                         f"{UNREAL}/start_breaks_safety.swarm")
+    assert [s["line"] for s in doc["result"]["reason"]["lines"]] == [30]
+
+
+@pytest.mark.parametrize("flag, query", [("--state", "(3,3) triangel"),
+                                         ("--move", "(3,3) triangle -> (3,4) trian")])
+def test_explain_query_with_an_unknown_formation(capsys: pytest.CaptureFixture[str],
+                                                 flag: str, query: str) -> None:
+    """Issue 26: an unknown formation was "absent (geometry)", exit code 0."""
+    assert main(["explain", "specs/paper_case.swarm", flag, query]) == 2
+    err = capsys.readouterr().err
+    assert "has no formation 'tria" in err and "did you mean 'triangle'?" in err
+    assert "specs/paper_case.swarm:46:1" in err
+    code, doc = document(capsys, "explain", "--format", "json", "specs/paper_case.swarm",
+                         flag, query)
+    assert code == 2 and "did you mean 'triangle'?" in doc["error"]

@@ -249,3 +249,24 @@ def test_fmt_stdin_prints_the_formatted_text(capsys: pytest.CaptureFixture[str],
     monkeypatch.setattr(sys, "stdin", io.TextIOWrapper(io.BytesIO(b"mission   m\n")))
     assert main(["fmt", "-"]) == 0
     assert capsys.readouterr() == ("mission m\n", "")
+
+
+def test_fmt_check_one_line_per_refused_file_and_counted(tmp_path: Path,
+                                                          capsys: pytest.CaptureFixture[str]
+                                                          ) -> None:
+    """Issue 26: `fmt --check` printed every error of the files it refused, and its summary
+    left them out."""
+    from swarmspec.cli import main
+
+    root = Path(__file__).resolve().parent.parent
+    good = (root / "specs" / "paper_case.swarm").read_text("utf-8")
+    (tmp_path / "good.swarm").write_text(good, "utf-8")
+    (tmp_path / "bad.swarm").write_text("mission m\nguarantee always (a &\nstart hme x\n"
+                                        "formation = \n", "utf-8")
+    assert main(["fmt", "--check", str(tmp_path)]) == 1
+    lines = capsys.readouterr().err.splitlines()
+    assert len(lines) == 2, lines
+    assert lines[0].startswith(f"{tmp_path}/bad.swarm:2:") and "not formatted" in lines[0]
+    assert "swarmspec lint" in lines[0]
+    assert lines[1] == "0 files would be reformatted, 1 file already formatted, " \
+                       "1 could not be formatted"

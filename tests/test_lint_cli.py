@@ -211,3 +211,75 @@ def test_verbose_lint_says_which_gr1_class_each_clause_is(
     out = capsys.readouterr().out
     assert "line 54: assume (safety): always (!battery & home -> next battery)" in out
     assert "line 58: guarantee (liveness): always eventually (goal & triangle)" in out
+
+
+# --- one robot numbering (issue 26) ------------------------------------------------------
+
+NUMBERED = """\
+mission numbered
+workspace 4 x 3 cell 1.0
+map
+  . . . .
+  . . # .
+  . H . .
+end
+legend
+  H = home
+end
+swarm
+  robots 3
+  radius 0.2
+  separation 0.3
+end
+formation line = (-0.35, 0) (0, 0) (0.35, 0)
+start home line
+guarantee always eventually home
+"""
+
+
+def test_robot_numbering_agrees_everywhere(tmp_path: Path,
+                                           capsys: pytest.CaptureFixture[str]) -> None:
+    """Robot i is the i-th offset counting from 0, row i of the positions: lint, explain,
+    the controller's errors, the monitor and the plots all say so (the monitor's and the
+    plots' own tests check their side with the same rule)."""
+    import numpy as np
+
+    from swarmspec.codegen import render
+    from swarmspec.frontend import load_text
+    from swarmspec.simulation.simulate import import_file
+    from swarmspec.synthesis import synthesize
+    from swarmspec.viz.plots import robot_handles
+
+    # lint: offsets 1 and 2 are 0.05 m apart
+    tight = NUMBERED.replace("(0, 0) (0.35, 0)", "(0.3, 0) (0.35, 0)")
+    assert main(["lint", write(tmp_path, "tight.swarm", tight)]) == 1
+    assert "robots 1 and 2 are 0.05 m apart" in capsys.readouterr().err
+    # explain: at (1,1) only offset 2 (x + 0.35, radius 0.2) reaches obstacle cell (2,1)
+    path = write(tmp_path, "numbered.swarm", NUMBERED)
+    assert main(["explain", path, "--state", "(1,1) line"]) == 0
+    assert "robot 2's disc at (1.85, 1.50) overlaps obstacle cell (2,1)" in \
+        capsys.readouterr().out
+    # the controller: row 2 of the positions inside that obstacle cell
+    mission = load_text(NUMBERED, "numbered.swarm").mission
+    assert mission is not None
+    strategy = synthesize(mission).strategy
+    assert strategy is not None
+    module = tmp_path / "numbered_ctl.py"
+    module.write_text(render.render_module(mission, strategy, module_name="numbered_ctl",
+                                           source_file="numbered.swarm"), "utf-8")
+    ctl = import_file(module).Controller()
+    x = np.array(ctl.start_positions())
+    x[2] = (2.5, 1.5)  # the centroid stays in the start cell (1,0)
+    with pytest.raises(ValueError, match=r"robot 2 at \(2\.500, 1\.500\)"):
+        ctl.reset(x, {})
+    assert [h.get_label() for h in robot_handles(3)] == ["robot 0", "robot 1", "robot 2"]
+
+
+def test_quiet_leaves_out_infos_not_warnings(tmp_path: Path,
+                                             capsys: pytest.CaptureFixture[str]) -> None:
+    """Issue 26: the README's own `always !obstacle` gave five I701 lines on every run."""
+    path = write(tmp_path, "m.swarm", GOOD + "guarantee always !obstacle\n")
+    code, out, err = run(capsys, path)
+    assert code == 0 and "info[I701]" in err
+    code, out, err = run(capsys, "--quiet", path)
+    assert code == 0 and "I701" not in err and out == f"{path}: ok (0 errors, 0 warnings)\n"

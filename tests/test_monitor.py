@@ -308,3 +308,31 @@ def test_formations_are_checked_up_to_the_assignment(mission: Mission, good: Run
     report = check(mission, wrong)
     assert "arrival" in failing_kinds(report)
     assert {"separation", "obstacles", "boundary"} & failing_kinds(report) == set()
+
+
+def test_monitor_refuses_a_completely_different_mission(tmp_path: Path, good: Run,
+                                                        capsys: pytest.CaptureFixture[str]
+                                                        ) -> None:
+    """Issue 26: `monitor --mission` with another mission only warned "different version";
+    a mission whose formations, inputs or robots are not the run's is refused (exit 2),
+    and an edited version of the run's own mission still gets the warning."""
+    from swarmspec.cli import main
+
+    save(good, tmp_path / "run")
+    other = runs.ROOT / "specs" / "warehouse.swarm"
+    assert main(["monitor", str(tmp_path / "run"), "--mission", str(other)]) == 2
+    err = capsys.readouterr().err
+    assert f"{other} is not the mission this run was recorded for" in err
+    assert "its inputs differ" in err and "--mission FILE" in err
+    edited = tmp_path / "edited.swarm"
+    edited.write_text(runs.PAPER.read_text("utf-8") + "# an edit\n", "utf-8")
+    assert main(["monitor", str(tmp_path / "run"), "--mission", str(edited)]) == 0
+    assert "different version of the mission file" in capsys.readouterr().out
+
+
+def test_monitor_numbers_robots_from_0(mission: Mission, good: Run) -> None:
+    """Robot i is row i of the positions, as in every other message (issue 26)."""
+    def outside(t: np.ndarray, p: np.ndarray) -> None:
+        p[sample(good, 1.0), 2] = (0.02, 0.5)
+    report = check(mission, runs.edit_positions(good, outside))
+    assert report.of("boundary")[0].message.startswith("robot 2 at (0.020, 0.500)")

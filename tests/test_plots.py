@@ -54,21 +54,63 @@ def assert_map_colours(pixels: np.ndarray, minimum: int = 200) -> None:
         assert count(pixels, color) >= minimum, color
 
 
-def test_region_colours() -> None:
-    assert plots.region_color("obstacle") == plots.OBSTACLE_COLOR
-    for name in ("home", "start_area", "dock2", "Base"):
-        assert plots.region_color(name) == plots.HOME_COLOR
-    for name in ("goal", "target", "destination"):
-        assert plots.region_color(name) == plots.GOAL_COLOR
-    assert plots.region_color("corridor", 0) in plots.PALETTE
-    assert plots.region_color("a", 0) != plots.region_color("b", 1)
+DOCKS = """mission docks
+workspace 5 x 2 cell 1.0
+map
+  A B C . .
+  H . . . G
+end
+legend
+  H = home
+  A = dock_a
+  B = dock_b
+  C = dock_c
+  G = goal
+end
+swarm
+  robots 1
+  radius 0.05
+end
+formation one = (0, 0)
+start home one
+guarantee always eventually goal
+guarantee always eventually dock_b
+"""
+
+
+def test_region_colours_follow_the_mission_not_the_names() -> None:
+    """The start region is yellow, the goals blue, every region its own colour: `home` and
+    three `dock_*` regions (all "home-like" names) no longer look alike."""
+    result = load_text(DOCKS)
+    assert result.mission is not None, result.diagnostics
+    colors = plots.region_colors(result.mission)
+    assert colors["obstacle"] == plots.OBSTACLE_COLOR and colors["home"] == plots.HOME_COLOR
+    assert colors["goal"] in plots.GOAL_COLORS and colors["dock_b"] in plots.GOAL_COLORS
+    assert colors["dock_a"] in plots.PALETTE and colors["dock_c"] in plots.PALETTE
+    assert len(set(colors.values())) == len(colors), colors
+    labels = [str(h.get_label()) for h in plots.region_handles(result.mission)]
+    assert sorted(labels) == sorted(r.name for r in result.mission.regions if r.cells)
+
+
+def test_many_regions_still_distinct() -> None:
+    """More regions than the palette has colours: each still gets its own."""
+    names = [f"zone{k}" for k in range(12)]
+    row = " ".join(chr(ord("a") + k) for k in range(12))
+    legend = "\n".join(f"  {chr(ord('a') + k)} = {n}" for k, n in enumerate(names))
+    text = (f"mission many\nworkspace 12 x 2 cell 1.0\nmap\n  {row}\n  H {'. ' * 11}\nend\n"
+            f"legend\n  H = home\n{legend}\nend\nswarm\n  robots 1\n  radius 0.05\nend\n"
+            "formation one = (0, 0)\nstart home one\n")
+    result = load_text(text)
+    assert result.mission is not None, result.diagnostics
+    colors = plots.region_colors(result.mission)
+    assert len(set(colors.values())) == len(colors) == 14
 
 
 def test_plot_map(tmp_path: Path, mission: Mission) -> None:
     import matplotlib.pyplot as plt
     fig, ax = plt.subplots()
     colors = plots.plot_map(ax, mission, legend=True)
-    assert colors["home"] == plots.HOME_COLOR and colors["corridor"] in plots.PALETTE
+    assert colors["home"] == plots.HOME_COLOR and colors["goal"] == plots.GOAL_COLOR
     assert ax.get_xlabel() == "x [m]" and ax.get_aspect() == 1.0
     fig.savefig(tmp_path / "map.png")
     plt.close(fig)
@@ -211,7 +253,8 @@ guarantee always eventually (zone_a | zone_b)
     r = runs.build_run(m, steps, step_time=1.0)
     pixels = rgb(plots.plot_run(m, r, tmp_path / "other.png"))
     assert_map_colours(pixels, 100)
-    assert count(pixels, plots.PALETTE[0]) > 100 and count(pixels, plots.PALETTE[1]) > 50
+    # target, zone_a and zone_b are goals (named in liveness guarantees): three blues
+    assert count(pixels, plots.GOAL_COLORS[1]) > 100 and count(pixels, plots.GOAL_COLORS[2]) > 50
     assert rgb(plots.plot_strip(m, r, tmp_path / "other_strip.png", panels=2)).size
     assert rgb(plots.plot_abstract(m, r, tmp_path / "other_abstract.png")).size
 
@@ -247,3 +290,29 @@ def test_the_formation_outline_follows_the_slots_not_the_robot_numbers(run: Run)
     word = tuple(replace(x, assignment=(2, 0, 1)) for x in run.word)
     assert plots.slot_order(replace(run, word=word), 10) == [1, 2, 0]
     assert plots.robot_color(0) != plots.robot_color(1)
+
+
+def test_strip_captions_never_overlap(mission: Mission) -> None:
+    """Several input changes inside one panel: the captions are wrapped under their own
+    panel (and the changes merged past a few), so no caption runs into the next one."""
+    flips: list[runs.Step] = [(cell, f, {"battery": k % 2 == 0})
+                              for k, (cell, f, _) in enumerate(runs.GOOD_STEPS)]
+    run = runs.build_run(mission, flips, step_time=1.0)
+    fig = plots.strip_figure(mission, run, panels=3)
+    try:
+        fig.canvas.draw()
+        renderer = fig.canvas.get_renderer()  # type: ignore[attr-defined]  # Agg has one
+        boxes = [ax.xaxis.label.get_window_extent(renderer) for ax in fig.axes]
+    finally:
+        import matplotlib.pyplot as plt
+        plt.close(fig)
+    assert len(boxes) == 3
+    for left, right in zip(boxes, boxes[1:], strict=False):
+        assert left.x1 <= right.x0, (left, right)
+    assert "changes in" in plots.inputs_over(run, 0, len(run.times) - 1)
+
+
+def test_robot_numbering_in_the_legend_starts_at_0() -> None:
+    """Plots name robot i as row i of the positions array, as every message does."""
+    labels = [h.get_label() for h in plots.robot_handles(3)]
+    assert labels == ["robot 0", "robot 1", "robot 2"]

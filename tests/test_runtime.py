@@ -160,15 +160,32 @@ def drive_home_with_flat_battery(module: ModuleType, mode: str) -> Held:
     return held
 
 
-def test_assumption_violation_raises(paper: ModuleType) -> None:
-    with pytest.raises(paper.AssumptionViolation, match="break an assumption"):
+BROKEN = ("break the assumption 'always (!battery & !home -> next !battery)' "
+          "(t.swarm:55:1) in state")
+"""What the paper case's controller says when the battery comes back away from home: the
+assumption, and where it is written."""
+
+
+def test_assumption_violation_names_the_assumption_and_its_line(paper: ModuleType) -> None:
+    with pytest.raises(paper.AssumptionViolation) as caught:
         drive_home_with_flat_battery(paper, "raise")
+    assert BROKEN in str(caught.value)
 
 
 def test_hold_mode_records_violations_and_keeps_going(paper: ModuleType) -> None:
     ctl = drive_home_with_flat_battery(paper, "hold")
     assert ctl.stats["assumption_violations"] > 0
-    assert ctl.violations and "break an assumption" in ctl.violations[0]
+    assert ctl.violations and BROKEN in ctl.violations[0]
+
+
+def test_initial_inputs_name_the_declared_value_they_break(tmp_path: Path) -> None:
+    text = (ROOT / "specs" / "paper_case.swarm").read_text("utf-8")
+    module = build_module(tmp_path, text=text, name="initial_broken")
+    ctl = module.Controller()
+    with pytest.raises(module.AssumptionViolation,
+                       match=r"initial inputs \{'battery': False\} break the assumption "
+                             r"'input battery starts true' \(t\.swarm:50:1\)"):
+        ctl.reset(ctl.start_positions(), {"battery": False})
 
 
 def test_bad_option_is_a_value_error(paper: ModuleType) -> None:

@@ -63,7 +63,7 @@ def why_missing(mission: Mission, cell: Cell, formation: str) -> str | None:
     cx, cy = grid.center(cell)
     paths = geo.state_paths([(cx + ox, cy + oy)
                              for ox, oy in mission.formation(formation).offsets])
-    for i, (p, _) in enumerate(paths, start=1):
+    for i, (p, _) in enumerate(paths):
         reason = _blocked_reason(mission, p, p)
         if reason:
             return f"robot {i}'s disc at {_fmt(p)} {reason}"
@@ -99,7 +99,7 @@ def why_missing_edge(mission: Mission, src: State, dst: State) -> str | None:
 
 def _paths_reason(mission: Mission, paths: list[tuple[geo.Point, geo.Point]]) -> str | None:
     """Why robots moving along `paths` leave free space, or None."""
-    for i, (p, q) in enumerate(paths, start=1):
+    for i, (p, q) in enumerate(paths):
         reason = _blocked_reason(mission, p, q)
         if reason:
             return f"robot {i}'s path from {_fmt(p)} to {_fmt(q)} {reason}"

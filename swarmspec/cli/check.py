@@ -12,6 +12,7 @@ import resource
 import sys
 import threading
 import time
+from dataclasses import replace
 from typing import TYPE_CHECKING, Any, TextIO
 
 from swarmspec import pipeline
@@ -25,7 +26,6 @@ from swarmspec.cli.common import (
     print_why,
     warn_if_vacuous,
 )
-from swarmspec.cli.lint import add_stdin_filename
 from swarmspec.cli.output import Output, envelope
 from swarmspec.synthesis import BACKENDS, GameTooLarge, InternalError, SynthesisResult
 
@@ -48,7 +48,6 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     p.add_argument("--backend", choices=tuple(BACKENDS), default="bdd",
                    help="; ".join(f"{name}: {b.description}" for name, b in BACKENDS.items()))
     add_format(p)
-    add_stdin_filename(p)
 
 
 class ProgressLine:
@@ -113,8 +112,11 @@ def run(args: argparse.Namespace, out: Output) -> int:
                                                             progress=progress)
             reason = None
             if not result.realizable:
+                t1 = time.perf_counter()
                 found = pipeline.diagnose(checked, final, result, progress).diagnosis
                 reason = None if found is None else found.reason
+                result = replace(result, timings={**result.timings,
+                                                  "diagnose": time.perf_counter() - t1})
         except (ImportError, GameTooLarge) as exc:
             return out.cannot_run(f"the {args.backend} back end cannot run: {exc}")
         except InternalError as exc:
@@ -153,8 +155,20 @@ def print_report(path: str, result: SynthesisResult, total: float | None = None,
     else:
         print_why(result, sys.stdout)
         print_pruning(result)
-    stages = ", ".join(f"{k} {v:.3f} s" for k, v in result.timings.items())
-    print(f"  time: {stages}" + (f"; total {total:.3f} s" if total is not None else ""))
+    print(f"  time: {time_line(result.timings, total)}")
+
+
+def time_line(timings: dict[str, float], total: float | None) -> str:
+    """Each stage's seconds, then the total; what the stages leave out of the total
+    (reading the file, loading the back end, printing) is shown as "other", so the line adds
+    up."""
+    parts = [f"{k} {v:.3f} s" for k, v in timings.items()]
+    if total is None:
+        return ", ".join(parts)
+    other = total - sum(timings.values())
+    if other >= 0.0005:
+        parts.append(f"other {other:.3f} s")
+    return f"{', '.join(parts)}; total {total:.3f} s"
 
 
 def print_pruning(result: SynthesisResult) -> None:

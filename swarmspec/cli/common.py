@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, TextIO
 from swarmspec import files, locations, pipeline
 from swarmspec.cli.output import EXIT_CANNOT_RUN, EXIT_ERRORS, EXIT_OK, Output, error
 from swarmspec.controller.params import Param
-from swarmspec.diagnostics import render_all, summary
+from swarmspec.diagnostics import Diagnostic, Severity, render_all, summary
 from swarmspec.limits import MAX_SIMULATED_VALUATIONS, MAX_SIMULATION_STEPS
 from swarmspec.mission import Mission
 from swarmspec.source import (
@@ -31,8 +31,8 @@ if TYPE_CHECKING:
 
 __all__ = ["DT", "DURATION", "EXIT_CANNOT_RUN", "EXIT_ERRORS", "EXIT_OK", "SEED", "STDIN",
            "add_command", "add_dt", "add_duration", "add_format", "display_name", "error", "expand",
-           "in_range", "load", "print_why", "read_input", "realizable", "simulation_problem",
-           "synthesized", "unwritable", "warn_if_vacuous"]
+           "in_range", "load", "print_why", "read_input", "realizable", "shown",
+           "simulation_problem", "synthesized", "unwritable", "warn_if_vacuous"]
 
 
 def in_range(param: Param) -> Callable[[str], float]:
@@ -144,17 +144,25 @@ def expand(paths: Sequence[str]) -> Iterator[str]:
             yield path  # a file, `-`, or a directory without missions (refused when read)
 
 
+def shown(diagnostics: Sequence[Diagnostic], out: Output) -> tuple[Diagnostic, ...]:
+    """The diagnostics a command reports: with `--quiet`, all but the info-level ones."""
+    return tuple(d for d in diagnostics if not (out.quiet and d.severity is Severity.INFO))
+
+
 def print_diagnostics(checked: pipeline.Checked, out: Output) -> None:
+    found = shown(checked.diagnostics, out)
     if out.json:
-        out.add_file(checked.source.name, "ok" if checked.ok else "errors", checked.diagnostics)
-    elif checked.diagnostics:
-        print(render_all(checked.diagnostics, checked.source), file=sys.stderr)
+        out.add_file(checked.source.name, "ok" if checked.ok else "errors", found)
+    elif found:
+        print(render_all(found, checked.source), file=sys.stderr)
 
 
 def load(path: str, out: Output, stdin_name: str | None = None, assumptions: bool = False
          ) -> pipeline.Checked | int:
-    """Lint a mission (`-`: standard input) and report its diagnostics (with `assumptions`,
-    also those of `pipeline.check_assumptions`); an exit code if it cannot go on."""
+    """Lint a mission (`-`: standard input, named `stdin_name` or `out.stdin_name`) and
+    report its diagnostics (with `assumptions`, also those of `pipeline.check_assumptions`);
+    an exit code if it cannot go on."""
+    stdin_name = stdin_name or out.stdin_name
     try:
         source = read_input(path, stdin_name)
     except SourceError as exc:
@@ -207,16 +215,34 @@ def realizable(path: str, out: Output) -> tuple[pipeline.Checked, SynthesisResul
     checked = load(path, out)
     if isinstance(checked, int):
         return checked
-    result = synthesized(checked, path, "no controller was written")
+    result = synthesized(checked, checked.source.name, "no controller was written")
     return result if isinstance(result, int) else (checked, result)
+
+
+STDIN_NAMED = frozenset({"lint", "fmt", "check", "explain", "compile", "graph", "simulate",
+                         "demo"})
+"""The commands that read a mission, `-` meaning standard input: `add_command` gives each
+`--stdin-filename` (not `play`, whose standard input is the user's moves, nor `campaign`,
+whose workers are given each mission's file)."""
+QUIET = frozenset({"lint", "check", "explain", "play", "compile", "graph", "simulate", "demo"})
+"""The commands that print a mission's diagnostics: `add_command` gives each `--quiet`."""
 
 
 def add_command(sub: argparse._SubParsersAction[argparse.ArgumentParser], name: str,
                 help_text: str, handler: Callable[[argparse.Namespace], int],
                 epilog: str = "", description: str | None = None) -> argparse.ArgumentParser:
-    """Register a command: its help (and a longer `description`), its examples (`epilog`)
-    and the function that runs it."""
+    """Register a command: its help (and a longer `description`), its examples (`epilog`),
+    the function that runs it, and the options every command that reads a mission shares
+    (`STDIN_NAMED`, `QUIET`: one place, so that no such command lacks them)."""
     p = sub.add_parser(name, help=help_text, description=description or help_text,
                        epilog=epilog, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.set_defaults(handler=handler)
+    if name in STDIN_NAMED:
+        p.add_argument("--stdin-filename", metavar="NAME",
+                       help=f"the name standard input ({STDIN}) has in messages and outputs "
+                            "(default <stdin>)")
+    if name in QUIET:
+        p.add_argument("-q", "--quiet", action="store_true",
+                       help="leave out info-level diagnostics (e.g. I701); warnings and "
+                            "errors are always shown")
     return p

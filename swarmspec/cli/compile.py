@@ -138,24 +138,25 @@ def run(args: argparse.Namespace, out: Output) -> int:
     checked, result = done
     mission, strategy = checked.mission, result.strategy
     assert mission is not None and strategy is not None
-    warn_if_vacuous(args.file, result)
+    source = checked.source.name  # standard input by its --stdin-filename
+    warn_if_vacuous(source, result)
     name = module_name(args, mission.name, out)
     if isinstance(name, int):
         return name
     if args.output == STDOUT:
         text = emit.render_text(mission, strategy, module_name=name, fmt=args.format,
-                                source_file=args.file)
+                                source_file=source)
         failed = write_stdout(text, out)
         if failed is not None:
             return failed
-        print(f"{args.file}: wrote the module to standard output "
+        print(f"{source}: wrote the module to standard output "
               f"({len(text.encode('utf-8')) / 1024:.1f} KiB, strategy of {strategy.size} "
               f"nodes) in {time.perf_counter() - t0:.2f} s", file=sys.stderr)
         return EXIT_OK
     target = Path(args.output) if args.output else emit.default_output(name, args.format)
     try:
         artifact = pipeline.compile_controller(mission, strategy, out=target, module_name=name,
-                                               fmt=args.format, source_file=args.file)
+                                               fmt=args.format, source_file=source)
     except OSError as exc:
         return out.cannot_run(f"cannot write {target}: {exc.strerror or exc}; nothing was "
                               f"written, and a {target} that was there is unchanged (free "
@@ -165,7 +166,7 @@ def run(args: argparse.Namespace, out: Output) -> int:
         out.result = {"output": str(target), "module": name, "format": args.format,
                       "bytes": size, "strategy_nodes": strategy.size}
         return EXIT_OK
-    print(f"{args.file}: wrote {target} ({size / 1024:.1f} KiB, strategy of "
+    print(f"{source}: wrote {target} ({size / 1024:.1f} KiB, strategy of "
           f"{strategy.size} nodes) in {time.perf_counter() - t0:.2f} s")
     if args.format == "python":
         print(f"  {import_hint(target)}")

@@ -39,7 +39,8 @@ def scenario_for(path: Path) -> Path | None:
 
 def run(args: argparse.Namespace) -> int:
     """The stages in order, each narrated with the command that runs it alone."""
-    report = Output("demo")  # text only: the demo narrates, it has no JSON form
+    # text only: the demo narrates, it has no JSON form
+    report = Output("demo", quiet=args.quiet, stdin_name=args.stdin_filename)
     if args.out:
         problem = simulate.output_folders_problem(Path(args.out), True)
         if problem is not None:
@@ -50,6 +51,7 @@ def run(args: argparse.Namespace) -> int:
         return checked
     mission = checked.mission
     assert mission is not None
+    path = checked.source.name  # standard input by its --stdin-filename
     problem = (None if args.out else simulate.output_folders_problem(
         simulate.default_out(mission), False)) or unwritable(locations.build_dir(), None)
     if problem is not None:
@@ -57,19 +59,19 @@ def run(args: argparse.Namespace) -> int:
     problem = simulation_problem(args.duration, 0.01, mission)
     if problem is not None:
         return report.cannot_run(problem)
-    print(f"{args.file}: ok ({summary(checked.diagnostics)})")
+    print(f"{path}: ok ({summary(checked.diagnostics)})")
     lint.print_classes(checked)
-    print(f"\n== check: swarmspec check {args.file}")
+    print(f"\n== check: swarmspec check {path}")
     result = pipeline.synthesize(checked)
-    check.print_report(args.file, result)
+    check.print_report(path, result)
     if not result.realizable or result.strategy is None:
         return EXIT_ERRORS
     name = emit.default_module_name(mission.name)
     module = emit.default_output(name, "python")
-    print(f"\n== compile: swarmspec compile {args.file} -o {module}")
+    print(f"\n== compile: swarmspec compile {path} -o {module}")
     try:
         artifact = pipeline.compile_controller(mission, result.strategy, out=module,
-                                               source_file=args.file)
+                                               source_file=path)
     except OSError as exc:
         return report.cannot_run(f"cannot write {module}: {exc.strerror or exc}; a {module} "
                                  "that was there is unchanged (free some space, or set "

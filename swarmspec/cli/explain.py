@@ -16,8 +16,8 @@ from typing import TYPE_CHECKING, Any
 from swarmspec import pipeline
 from swarmspec.cli.check import reason_json
 from swarmspec.cli.common import EXIT_ERRORS, EXIT_OK, add_command, add_format, load
-from swarmspec.cli.lint import add_stdin_filename
 from swarmspec.cli.output import Output, envelope
+from swarmspec.frontend.resolve.context import did_you_mean
 from swarmspec.mission import Clause, Mission
 
 if TYPE_CHECKING:
@@ -49,7 +49,6 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
                        help="why this move is absent from the abstraction")
     p.add_argument("--plot", metavar="OUT.png", help="draw the counter-play on the map")
     add_format(p)
-    add_stdin_filename(p)
 
 
 def parse_state(text: str) -> State | None:
@@ -83,6 +82,9 @@ def run(args: argparse.Namespace, out: Output) -> int:
     assert mission is not None
     path = checked.source.name
     if query is not None:
+        problem = unknown_formation(mission, path, query, "--state" if args.state else "--move")
+        if problem is not None:
+            return out.cannot_run(problem)
         return answer(mission, checked, query, out)
     explained = pipeline.explain(checked)
     if out.json:
@@ -99,6 +101,22 @@ def run(args: argparse.Namespace, out: Output) -> int:
         if out.text:
             print(f"  counter-play drawn: {args.plot}")
     return EXIT_OK if explained.result.realizable else EXIT_ERRORS
+
+
+def unknown_formation(mission: Mission, path: str, query: tuple[State, State | None],
+                      option: str) -> str | None:
+    """Why the state or move asked about names no formation of the mission, or None: a
+    typo, not an answer ("absent"), so it is refused like any bad argument."""
+    names = mission.formation_names
+    for state in (s for s in query if s is not None):
+        name = state[1]
+        if name not in names:
+            hint = did_you_mean(name, names)
+            first = mission.formations[0].span
+            return (f"{option} {state_text(state)!r}: {path} has no formation '{name}'"
+                    f"{f'; {hint}' if hint else ''} (it declares {', '.join(names)}, from "
+                    f"{first.file}:{first.line}:{first.column} on)")
+    return None
 
 
 def answer(mission: Mission, checked: pipeline.Checked, query: tuple[State, State | None],

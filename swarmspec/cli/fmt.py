@@ -19,9 +19,8 @@ from swarmspec.cli.common import (
     expand,
     read_input,
 )
-from swarmspec.cli.lint import add_stdin_filename
 from swarmspec.cli.output import Output, envelope
-from swarmspec.diagnostics import render_all, summary
+from swarmspec.diagnostics import summary
 from swarmspec.frontend.formatter import Formatted, FormatterBug, format_source
 from swarmspec.source import SourceError
 
@@ -48,7 +47,6 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     p.add_argument("--diff", action="store_true",
                    help="write nothing; print a unified diff of the changes on stdout")
     add_format(p)
-    add_stdin_filename(p)
 
 
 @envelope("fmt")
@@ -58,9 +56,11 @@ def run(args: argparse.Namespace, out: Output) -> int:
                "would_reformat": EXIT_ERRORS if args.check else EXIT_OK}
     changed = sum(s in ("reformatted", "would_reformat") for s in statuses)
     unchanged = statuses.count("unchanged")
+    failed = sum(s in ("refused", "errors") for s in statuses)
     if out.text and (changed or unchanged) and (args.check or args.diff or STDIN not in args.files):
         verb = "would be reformatted" if args.check or args.diff else "reformatted"
-        print(f"{_files(changed)} {verb}, {_files(unchanged)} already formatted", file=sys.stderr)
+        print(f"{_files(changed)} {verb}, {_files(unchanged)} already formatted"
+              + (f", {failed} could not be formatted" if failed else ""), file=sys.stderr)
     return max((failing.get(s, EXIT_OK) for s in statuses), default=EXIT_OK)
 
 
@@ -112,12 +112,19 @@ def format_one(path: str, args: argparse.Namespace, out: Output) -> str:
 
 
 def _not_parsed(result: Formatted, out: Output) -> str:
-    """A file with syntax errors is left as it is: its errors say why."""
+    """A file with syntax errors is left as it is, in one line that points at its first
+    syntax error (`E0xx`: what stops the formatter; `lint` lists every error: a formatter is
+    no place for all the errors of every file)."""
     name = result.source.name
     out.add_file(name, "errors", result.diagnostics, formatted=None, diff=None)
     if out.text:
-        print(render_all(result.diagnostics, result.source), file=sys.stderr)
-        print(f"{name}: {summary(result.diagnostics)}; not formatted", file=sys.stderr)
+        first = min(result.diagnostics, default=None, key=lambda d: (
+            not d.code.startswith("E0"), d.span.line, d.span.column))
+        where = name if first is None else f"{first.span.file}:{first.span.line}:" \
+                                            f"{first.span.column}"
+        what = "" if first is None else f" error[{first.code}] {first.message};"
+        print(f"{where}: not formatted:{what} {summary(result.diagnostics)} in all "
+              f"(fix them first: 'swarmspec lint {name}' shows each)", file=sys.stderr)
     return "errors"
 
 

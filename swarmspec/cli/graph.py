@@ -69,7 +69,8 @@ def run(args: argparse.Namespace, out: Output) -> int:
         return checked
     shown = graph(args.what, checked, out.json, args.pruned)
     if shown is None:
-        print(f"{args.file}: unrealizable, there is no strategy to show", file=sys.stderr)
+        print(f"{checked.source.name}: unrealizable, there is no strategy to show",
+              file=sys.stderr)
         return EXIT_ERRORS
     text = shown if isinstance(shown, str) else to_json(shown) + "\n"
     if out.json:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 
 from swarmspec import pipeline
-from swarmspec.cli.common import EXIT_OK, STDIN, add_command, add_format, expand, load
+from swarmspec.cli.common import EXIT_OK, add_command, add_format, expand, load
 from swarmspec.cli.output import Output, envelope
 from swarmspec.diagnostics import summary
 
@@ -24,15 +24,9 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     p.add_argument("files", nargs="+", metavar="FILE",
                    help="a .swarm file, a directory of them, or - for standard input")
     add_format(p, "text (default, with source excerpts)")
-    add_stdin_filename(p)
     p.add_argument("-v", "--verbose", action="store_true",
                    help="also say which GR(1) class (init, safety, liveness) each assume "
                         "and guarantee is")
-
-
-def add_stdin_filename(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--stdin-filename", metavar="NAME",
-                   help=f"the name standard input ({STDIN}) has in messages (default <stdin>)")
 
 
 @envelope("lint")

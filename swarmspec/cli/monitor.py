@@ -16,7 +16,7 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     p = add_command(sub, "monitor", "check a recorded run against its mission", run,
                     "example:\n  swarmspec monitor ~/.cache/swarmspec/runs/paper_case\n"
                     "exit status: 0 the run satisfies the mission, 1 it does not, 2 the run or "
-                    "the mission cannot be read\n")
+                    "the mission cannot be read, or the mission is not the run's\n")
     p.add_argument("run_dir", metavar="RUN_DIR")
     p.add_argument("--mission", metavar="FILE", help="default: the run's mission file")
     add_format(p)
@@ -59,6 +59,9 @@ def check_into(out: Output, run_dir: Path, mission_path: str | Path | None = Non
     out.add_file(str(path), "ok" if result.ok else "errors", result.diagnostics)
     if result.mission is None:
         return out.cannot_run(f"{path}: the mission has errors (run `swarmspec lint {path}`)")
+    other = monitor.different_mission(result.mission, recorded)
+    if other is not None:  # its checks would only report the mismatch, check by check
+        return out.cannot_run(f"{run_dir}: {other}")
     report = monitor.check(result.mission, recorded, require_liveness=require_liveness)
     if out.json:
         out.result = {"run": str(run_dir), **monitor.report_json(report)}

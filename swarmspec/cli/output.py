@@ -45,6 +45,10 @@ class Output:
     files: list[dict[str, Any]] = field(default_factory=list)
     result: dict[str, Any] | None = None
     error: str | None = None
+    quiet: bool = False
+    """`--quiet`: info-level diagnostics are left out (warnings and errors never are)."""
+    stdin_name: str | None = None
+    """`--stdin-filename`: the name standard input has in messages."""
 
     @property
     def text(self) -> bool:
@@ -58,9 +62,13 @@ class Output:
         return EXIT_CANNOT_RUN
 
     def refuse_file(self, name: str, message: str) -> int:
-        """A file that cannot be read (missing, binary, too large, not UTF-8): exit code 2."""
+        """A file that cannot be read (missing, binary, too large, not UTF-8): exit code 2,
+        said in the file's entry and, as for any exit code 2, in the document's `error` (the
+        first such file's message)."""
         error(message)
         self.add_file(name, "refused", message=message)
+        if self.error is None:
+            self.error = message
         return EXIT_CANNOT_RUN
 
     def add_file(self, name: str, status: str, diagnostics: Iterable[Diagnostic] = (), *,
@@ -116,7 +124,9 @@ def envelope(command: str) -> Callable[[Handler], Callable[[argparse.Namespace],
     def wrap(handler: Handler) -> Callable[[argparse.Namespace], int]:
         @functools.wraps(handler)
         def run(args: argparse.Namespace) -> int:
-            out = Output(command, json=getattr(args, "format", "text") == "json")
+            out = Output(command, json=getattr(args, "format", "text") == "json",
+                         quiet=bool(getattr(args, "quiet", False)),
+                         stdin_name=getattr(args, "stdin_filename", None))
             return run_reported(out, lambda o: handler(args, o))
 
         return run

@@ -3,24 +3,30 @@
 For an unrealizable mission the user moves the swarm and swarmspec answers with the
 environment's winning inputs (the counter-strategy of `swarmspec explain`); for a
 realizable one the user picks the inputs and swarmspec answers with the strategy's move.
-Each turn shows the map and a numbered list; a number picks, Enter takes the first entry,
-`q` (or the end of the input) stops. Plain lines on standard input drive it from a script.
+Each turn shows the map (the swarm `@`, obstacles `#`, each region by its legend letter)
+and a numbered list of moves (direction and formation) or inputs; a number picks, Enter
+takes the first entry, `q` (or the end of the input) stops. Plain lines on standard input
+drive it from a script.
 """
 
 from __future__ import annotations
 
 import argparse
+import re
 import sys
 from collections.abc import Iterator
+from dataclasses import dataclass
 from typing import TextIO
 
 from swarmspec import pipeline
-from swarmspec.cli.common import EXIT_OK, add_command, in_range, load
+from swarmspec.cli.common import EXIT_OK, STDIN, add_command, in_range, load
 from swarmspec.cli.explain import inputs_text, position_text
 from swarmspec.cli.output import Output, envelope
 from swarmspec.controller.params import Param
+from swarmspec.controller.program import State
 from swarmspec.limits import MAX_LISTED, MAX_MAP_COLUMNS
-from swarmspec.mission import Mission
+from swarmspec.mission import OBSTACLE, ClauseKind, Mission
+from swarmspec.source import SourceFile
 
 EXAMPLES = """\
 examples:
@@ -42,14 +48,74 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
                    help="stop after N turns (default 200)")
 
 
-def draw(mission: Mission, cell: tuple[int, int], out: TextIO) -> None:
+_LEGEND_ENTRY = r"^\s*(\S)\s*=\s*{name}\b"
+"""A legend line `G = goal` of the mission file: the glyph the user drew the region with."""
+
+
+def region_letters(mission: Mission, source: SourceFile) -> dict[str, str]:
+    """Region name -> the one letter the map shows it with: its glyph in the file's legend,
+    else the first letter of its name not taken yet (upper case, then lower case), else `?`."""
+    taken = {"@", "#", "."}
+    letters: dict[str, str] = {}
+    for region in mission.regions:
+        if region.name == OBSTACLE or not region.cells:
+            continue
+        found = re.match(_LEGEND_ENTRY.format(name=re.escape(region.name)),
+                         source.line(region.span.line) or "")
+        choices = ([found[1]] if found else []) + [ch for word in (region.name.upper(),
+                                                                   region.name.lower())
+                                                   for ch in word if ch.isalpha()]
+        letter = next((ch for ch in choices if ch not in taken), "?")
+        taken.add(letter)
+        letters[region.name] = letter
+    return letters
+
+
+def map_key(letters: dict[str, str]) -> str:
+    """What the map's letters mean, in one line."""
+    regions = ", ".join(f"{letter} {name}" for name, letter in letters.items())
+    return f"    (@ the swarm, # obstacle, . free{', ' + regions if regions else ''})"
+
+
+def draw(mission: Mission, letters: dict[str, str], cell: tuple[int, int], out: TextIO
+         ) -> None:
+    """The map, top row first: the swarm's cell, obstacles, and each region's letter (the
+    first region declared, where regions overlap)."""
     grid = mission.grid
     if grid.columns > MAX_MAP_COLUMNS:
         return
+    order = [r for r in mission.regions if r.name in letters]
+
+    def glyph(c: int, r: int) -> str:
+        if (c, r) == cell:
+            return "@"
+        if (c, r) in grid.obstacles:
+            return "#"
+        return next((letters[g.name] for g in order if (c, r) in g.cells), ".")
+
     for r in reversed(range(grid.rows)):
-        row = ["@" if (c, r) == cell else "#" if (c, r) in grid.obstacles else "."
-               for c in range(grid.columns)]
-        print("    " + " ".join(row), file=out)
+        print("    " + " ".join(glyph(c, r) for c in range(grid.columns)), file=out)
+
+
+def move_text(src: State, dst: State) -> str:
+    """A move as the user reads it: where to, in which direction, in which formation."""
+    ((c0, r0), f0), ((c1, r1), f1) = src, dst
+    step = {(1, 0): "east", (-1, 0): "west", (0, 1): "north", (0, -1): "south"}
+    if (c0, r0) != (c1, r1):
+        way = f"{step.get((c1 - c0, r1 - r0), 'jump')} to ({c1},{r1})"
+        return f"{way} in {f1}" + ("" if f0 == f1 else f" (from {f0})")
+    return f"stay at ({c1},{r1}) in {f1}" if f0 == f1 else \
+        f"switch to {f1} at ({c1},{r1}) (from {f0})"
+
+
+def pursued(mission: Mission, goal: int) -> str:
+    """The liveness guarantee a strategy node pursues, quoted with its line."""
+    liveness = [c for c in mission.guarantees if c.kind is ClauseKind.LIVENESS]
+    if not liveness:
+        return "no liveness guarantee: keeping the safety ones"
+    clause = liveness[goal]
+    s = clause.span
+    return f"pursuing {s.file}:{s.line}:{s.column}: 'guarantee {' '.join(clause.text.split())}'"
 
 
 def choose(lines: Iterator[str], count: int, out: TextIO) -> int | None:
@@ -70,6 +136,9 @@ def choose(lines: Iterator[str], count: int, out: TextIO) -> int | None:
 
 @envelope("play")
 def run(args: argparse.Namespace, out: Output) -> int:
+    if args.file == STDIN:
+        return out.cannot_run("play reads your moves from standard input, so it cannot read "
+                              "the mission there too: give the mission as a file")
     checked = load(args.file, out)
     if isinstance(checked, int):
         return checked
@@ -77,27 +146,46 @@ def run(args: argparse.Namespace, out: Output) -> int:
     assert mission is not None
     explained = pipeline.explain(checked)
     lines = iter(sys.stdin.readline, "")
+    board = Board(mission, region_letters(mission, checked.source), sys.stdout)
     if explained.result.realizable:
         assert explained.result.strategy is not None
-        _play_inputs(mission, explained.result.strategy, lines, int(args.steps), sys.stdout)
+        _play_inputs(board, explained.result.strategy, lines, int(args.steps))
     elif explained.diagnosis is not None and explained.diagnosis.counter is not None:
-        _play_moves(mission, explained.diagnosis, lines, int(args.steps), sys.stdout)
+        _play_moves(board, explained.diagnosis, lines, int(args.steps))
     else:
         why = explained.diagnosis.reason.line if explained.diagnosis else "unrealizable"
         print(f"{checked.source.name}: {why}: there is no game to play")
     return EXIT_OK
 
 
-def _play_moves(mission: Mission, diagnosis: object, lines: Iterator[str], steps: int,
-                out: TextIO) -> None:
+@dataclass(frozen=True)
+class Board:
+    """Where a game is shown: the mission, its map's letters and the output stream."""
+
+    mission: Mission
+    letters: dict[str, str]
+    out: TextIO
+
+    def draw(self, cell: tuple[int, int]) -> None:
+        draw(self.mission, self.letters, cell, self.out)
+
+    def key(self) -> None:
+        """What the map's letters mean, when the map is drawn."""
+        if self.mission.grid.columns <= MAX_MAP_COLUMNS:
+            print(map_key(self.letters), file=self.out)
+
+
+def _play_moves(board: Board, diagnosis: object, lines: Iterator[str], steps: int) -> None:
     """The user moves the swarm; the counter-strategy picks the inputs."""
     from swarmspec.synthesis.counter import Position
     from swarmspec.synthesis.reasons import Diagnosis
 
     assert isinstance(diagnosis, Diagnosis) and diagnosis.counter and diagnosis.play
+    mission, out = board.mission, board.out
     counter, names = diagnosis.counter, mission.formation_names
     print(f"unrealizable: {diagnosis.reason.line}", file=out)
     print("you move the swarm; the environment plays its winning strategy", file=out)
+    board.key()
     pos, memory = diagnosis.play.positions[0], 0
     seen: dict[tuple[Position, int], int] = {}
     for turn in range(steps):
@@ -106,7 +194,7 @@ def _play_moves(mission: Mission, diagnosis: object, lines: Iterator[str], steps
                   "way forever)", file=out)
         seen.setdefault((pos, memory), turn)
         print(f"step {turn}: {position_text(mission, pos)}", file=out)
-        draw(mission, (pos.state[1], pos.state[2]), out)
+        board.draw((pos.state[1], pos.state[2]))
         inputs, memory = counter.respond(pos, memory)
         moves = counter.moves(pos, inputs)
         said = inputs_text(mission, inputs)
@@ -116,8 +204,9 @@ def _play_moves(mission: Mission, diagnosis: object, lines: Iterator[str], steps
             print("  the swarm has no move the safety guarantees allow: the environment wins",
                   file=out)
             return
+        here = ((pos.state[1], pos.state[2]), names[pos.state[0]])
         for k, (f, c, r) in enumerate(moves, start=1):
-            print(f"  {k}. ({c},{r}) {names[f]}", file=out)
+            print(f"  {k}. {move_text(here, ((c, r), names[f]))}", file=out)
         pick = choose(lines, len(moves), out)
         if pick is None:
             break
@@ -126,15 +215,17 @@ def _play_moves(mission: Mission, diagnosis: object, lines: Iterator[str], steps
           "core's guarantees", file=out)
 
 
-def _play_inputs(mission: Mission, strategy: object, lines: Iterator[str], steps: int,
-                 out: TextIO) -> None:
+def _play_inputs(board: Board, strategy: object, lines: Iterator[str], steps: int) -> None:
     """The user picks the inputs; the strategy moves the swarm."""
     from swarmspec.synthesis.strategy import Strategy
 
     assert isinstance(strategy, Strategy)
+    mission, out = board.mission, board.out
     print("realizable: you set the inputs (within the assumptions); the strategy moves the "
           "swarm", file=out)
+    board.key()
     cell = strategy.starts[0][0] if strategy.starts else mission.start.cells[0]
+    here: State = (cell, mission.start.formation)
     options = strategy.initial_valuations(cell)
     node: int | None = None
     entered = None
@@ -156,9 +247,10 @@ def _play_inputs(mission: Mission, strategy: object, lines: Iterator[str], steps
             print("  these inputs break an initial assumption", file=out)
             return
         entered = valuation
-        (c, r), f = strategy.outputs[node]
-        print(f"step {turn}: the swarm goes to ({c},{r}) {f} (pursuing guarantee "
-              f"{strategy.goals[node] + 1})", file=out)
-        draw(mission, (c, r), out)
+        there = strategy.outputs[node]
+        print(f"step {turn}: the swarm moves: {move_text(here, there)} "
+              f"({pursued(mission, strategy.goals[node])})", file=out)
+        board.draw(there[0])
+        here = there
         options = strategy.admissible(node, entered)
     print("stopped", file=out)

@@ -21,8 +21,10 @@ from typing import Any
 import jinja2
 
 from swarmspec import __version__
+from swarmspec import formula as fm
 from swarmspec.controller.params import QP_SOLVERS
-from swarmspec.mission import OBSTACLE, Mission
+from swarmspec.diagnostics import Span
+from swarmspec.mission import OBSTACLE, ClauseKind, Mission
 from swarmspec.synthesis.strategy import ENTERED, NEW, NOT_ADMISSIBLE, Strategy
 
 HERE = Path(__file__).resolve().parent
@@ -161,6 +163,47 @@ def source_lines(mission: Mission) -> dict[str, int]:
     return lines
 
 
+def expression(f: fm.Formula) -> tuple[Any, ...]:
+    """A clause body as the nested tuples `controller.program.holds` evaluates."""
+    if isinstance(f, fm.Const):
+        return ("const", f.value)
+    if isinstance(f, fm.Atom):
+        return (f.kind, f.name)
+    if isinstance(f, fm.Compare):
+        equal = ("eq", f.name, f.value)
+        return equal if f.op == "==" else ("not", equal)
+    if isinstance(f, (fm.Not, fm.Next)):
+        return ("not" if isinstance(f, fm.Not) else "next", expression(f.operand))
+    if isinstance(f, (fm.And, fm.Or, fm.Implies, fm.Iff)):
+        return (type(f).__name__.lower(), expression(f.left), expression(f.right))
+    raise ValueError(f"no expression for {type(f).__name__} in a clause body")
+
+
+def assumption_rows(mission: Mission, source_file: str
+                    ) -> tuple[tuple[str, str, str, tuple[Any, ...]], ...]:
+    """The module's `ASSUMPTIONS`: (kind, text, FILE:LINE:COLUMN, body) for each declared
+    initial input value and each init or safety `assume` (what the controller checks new
+    inputs against, to name the assumption they break); FILE is `source_file`, as the
+    module's header names it."""
+
+    def _where(span: Span) -> str:
+        return f"{source_file}:{span.line}:{span.column}"
+
+    rows = []
+    for inp in mission.inputs:
+        if inp.initial is None:
+            continue
+        body: tuple[Any, ...] = ("eq", inp.name, inp.initial) if not inp.is_bool else \
+            ("input", inp.name) if inp.initial else ("not", ("input", inp.name))
+        value = str(inp.initial).lower() if inp.is_bool else inp.initial
+        rows.append(("init", f"input {inp.name} starts {value}", _where(inp.span), body))
+    for clause in mission.assumptions:
+        if clause.kind is not ClauseKind.LIVENESS:
+            rows.append((clause.kind.value, " ".join(clause.text.split()), _where(clause.span),
+                         expression(clause.body)))
+    return tuple(rows)
+
+
 @dataclass(frozen=True)
 class Tables:
     """The strategy flattened into the integer tables of `controller.program.Program`."""
@@ -212,6 +255,7 @@ def render_module(mission: Mission, strategy: Strategy, *, module_name: str,
         "mission_name": mission.name,
         "mission_literal": literal_mission,
         "source_lines": source_lines(mission),
+        "assumptions": assumption_rows(mission, source_file),
         "sha256": mission.source_sha256,
         "imports": _import_block(sources),
         "embedded": [(p.path.relative_to(PACKAGE.parent).as_posix(), p.body) for p in sources],

@@ -10,7 +10,7 @@ Self-contained (standard library and numpy): embedded verbatim in every generate
 import itertools
 import math
 from collections.abc import Iterable, Iterator, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from enum import IntEnum
 from typing import Any, Self
 
@@ -240,6 +240,55 @@ def admissible(choices: tuple[Choice, ...], ref: int, entered: Valuation | None,
     return sorted(set(found))
 
 
+Expr = tuple[Any, ...]
+"""A clause body as nested tuples (written by `codegen.render.expression`): ("const", b),
+("region", name), ("formation", name), ("input", name), ("eq", input, value), ("not", e),
+("and" | "or" | "implies" | "iff", a, b), ("next", e)."""
+
+
+@dataclass(frozen=True)
+class Assumption:
+    """One assumption of the mission, to say which one inputs break: an `assume` (or an
+    input's declared initial value, as an "init" one) with the place it is written."""
+
+    kind: str
+    """"init" (checked on the initial inputs) or "safety" (on every new input values)."""
+    text: str
+    where: str
+    """FILE:LINE:COLUMN of the clause in the .swarm file."""
+    body: Expr
+
+    @classmethod
+    def of(cls, row: Sequence[Any]) -> Self:
+        """From a row `(kind, text, where, body)` of a module's `ASSUMPTIONS`."""
+        kind, text, where, body = row
+        return cls(kind, text, where, body)
+
+
+def holds(expr: Expr, regions: Mapping[str, frozenset[Cell]], state: State,
+          now: Mapping[str, object], new: Mapping[str, object] | None) -> bool:
+    """Truth of an assumption's body in abstract state `state` with the inputs `now`, `next`
+    reading the inputs `new` (an assumption's `next` applies to inputs only)."""
+    op = expr[0]
+    if op == "const":
+        return bool(expr[1])
+    if op == "region":
+        return state[0] in regions.get(expr[1], frozenset())
+    if op == "formation":
+        return bool(state[1] == expr[1])
+    if op == "input":
+        return bool(now[expr[1]])
+    if op == "eq":
+        return bool(now[expr[1]] == expr[2])
+    if op == "not":
+        return not holds(expr[1], regions, state, now, new)
+    if op == "next":
+        return holds(expr[1], regions, state, now if new is None else new, None)
+    a = holds(expr[1], regions, state, now, new)
+    b = holds(expr[2], regions, state, now, new)
+    return {"and": a and b, "or": a or b, "implies": (not a) or b, "iff": a == b}[op]
+
+
 @dataclass(frozen=True)
 class Program:
     """Everything the controller needs, as plain literals.
@@ -268,13 +317,19 @@ class Program:
     start_formation: int
     qp: Mapping[str, Any]
     """Keyword arguments of `QpParams`."""
+    assumptions: tuple[Assumption, ...] = ()
+    """The assumptions, to name the one that inputs break (none: "an assumption")."""
+    regions: Mapping[str, frozenset[Cell]] = field(default_factory=dict)
+    """Region name -> its cells (what the assumptions' region atoms read)."""
 
     @classmethod
     def from_mission(cls, mission: Mapping[str, Any], *, outputs: tuple[tuple[int, int, int], ...],
                      moves: tuple[int, ...], choices: tuple[Choice, ...],
-                     starts: tuple[tuple[int, int, int], ...]) -> Self:
-        """The program of a generated module: its `MISSION` dict (the controller contract's)
-        and the strategy tables, which number formations and inputs in MISSION's order."""
+                     starts: tuple[tuple[int, int, int], ...],
+                     assumptions: Sequence[Sequence[Any]] = ()) -> Self:
+        """The program of a generated module: its `MISSION` dict (the controller contract's),
+        the strategy tables, which number formations and inputs in MISSION's order, and its
+        `ASSUMPTIONS` rows."""
         columns, rows, cell_size = mission["grid"]
         formations, inputs, start = mission["formations"], mission["inputs"], mission["start"]
         obstacles = frozenset(_cells(mission["regions"][OBSTACLE_REGION]))
@@ -285,7 +340,10 @@ class Program:
                    input_names=tuple(inputs), input_domains=tuple(map(tuple, inputs.values())),
                    outputs=outputs, moves=moves, choices=choices, starts=starts,
                    start_cells=_cells(start["cells"]),
-                   start_formation=names.index(start["formation"]), qp=mission["params"])
+                   start_formation=names.index(start["formation"]), qp=mission["params"],
+                   assumptions=tuple(Assumption.of(row) for row in assumptions),
+                   regions={name: frozenset(_cells(cells))
+                            for name, cells in mission["regions"].items()})
 
     def offsets(self, formation: str) -> np.ndarray:
         return np.asarray(self.formation_offsets[self.formation_names.index(formation)],
@@ -324,6 +382,17 @@ class Program:
             ref = self.moves[node]
         return admissible(self.choices, ref, None if node is None else entered,
                           self.input_domains)
+
+    def broken(self, state: State, entered: Valuation | None, valuation: Valuation) -> str:
+        """Which assumption the new inputs `valuation` break in `state` (entered with
+        `entered`; None: they are the initial inputs), quoted with where it is written."""
+        new = self.values(valuation)
+        kind, now, nxt = ("init", new, None) if entered is None else \
+            ("safety", self.values(entered), new)
+        for a in self.assumptions:
+            if a.kind == kind and not holds(a.body, self.regions, state, now, nxt):
+                return f"the assumption '{a.text}' ({a.where})"
+        return "an assumption"
 
     def values(self, valuation: Valuation) -> dict[str, object]:
         """Input name -> value."""

@@ -177,6 +177,11 @@ class Refinement:
         self.offsets = np.zeros((params.robots, 2))
         self.assignment: tuple[int, ...] = tuple(range(params.robots))
         """Robot i -> the slot of the target formation it is steered to."""
+        self.velocity = np.zeros((params.robots, 2))
+        """The robots' velocities as the declared lag model predicts them from the commands
+        (one command per control_period)."""
+        self.last_command = np.zeros((params.robots, 2))
+        """The last command (max_accel bounds the next one's change)."""
         self._boxes: dict[Edge, Box] = {}
 
     @property
@@ -203,6 +208,8 @@ class Refinement:
         to its slots (None: robot i in slot i)."""
         self.box = box
         self.assignment = tuple(range(self.params.robots))
+        self.velocity = np.zeros((self.params.robots, 2))
+        self.last_command = np.zeros((self.params.robots, 2))
         self.steer(state, box, x)
 
     def begin(self, state: State, target: State, x: np.ndarray) -> None:
@@ -234,7 +241,15 @@ class Refinement:
         one, then solve the QP (or its fallback)."""
         if self.next_box != self.box and inside(x, self.next_box):
             self.box = self.next_box
-        return self.qp.solve(x, self.waypoint, self.offsets, self.box)
+        p = self.params
+        if p.velocity_lag <= 0 and p.max_accel is None:
+            return self.qp.solve(x, self.waypoint, self.offsets, self.box)
+        result = self.qp.solve(x, self.waypoint, self.offsets, self.box,
+                               lead=x + p.velocity_lag * self.velocity, previous=self.last_command)
+        self.last_command = result.u
+        # the lag model over one period, as the robots will follow this command
+        self.velocity += p.lag_gain * (result.u - self.velocity)
+        return result
 
 
 class SwarmController:
@@ -355,7 +370,8 @@ class SwarmController:
         self._node = None
         node = self.program.initial_node(cell, valuation)
         if node is None:
-            self._violation(f"initial inputs {dict(inputs)!r} break an assumption")
+            broken = self.program.broken(start, None, valuation)
+            self._violation(f"initial inputs {dict(inputs)!r} break {broken}")
             return
         self._node, self._entered = node, valuation
 
@@ -406,7 +422,9 @@ class SwarmController:
             node = self.program.next_node(self._node, self._entered, valuation)
         if node is None or node == NOT_ADMISSIBLE:
             shown = self.program.values(valuation)
-            self._violation(f"inputs {shown!r} break an assumption in state {self.state}")
+            broken = self.program.broken(self.state, self._entered if self._node is not None
+                                         else None, valuation)
+            self._violation(f"inputs {shown!r} break {broken} in state {self.state}")
             return
         self.stats["abstract_steps"] += 1
         self._node, self._entered = node, valuation

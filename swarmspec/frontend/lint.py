@@ -8,14 +8,15 @@ mission and yielding diagnostics (the shape of sqlglot's optimizer rules).
 from __future__ import annotations
 
 import itertools
-from collections.abc import Callable, Iterator
+import math
+from collections.abc import Callable, Iterable, Iterator, Sequence
 
 from swarmspec import formula as fm
 from swarmspec.controller.program import EPS, State
 from swarmspec.diagnostics import Diagnostic, Note, error, info, warning
 from swarmspec.frontend import syntax as sx
 from swarmspec.limits import MAX_START_CELLS, MAX_TRUTH_TABLE_ATOMS
-from swarmspec.mission import OBSTACLE, ClauseKind, Mission
+from swarmspec.mission import OBSTACLE, ClauseKind, Mission, Point
 
 Check = Callable[[sx.File, Mission], Iterator[Diagnostic]]
 
@@ -192,6 +193,61 @@ def formations_touching_walls(tree: sx.File, mission: Mission) -> Iterator[Diagn
                                  "barriers then keep that much room), or draw the offsets in")
 
 
+EXHAUSTIVE_ROBOTS = 7
+"""Up to this many robots W409 tries every assignment (7! = 5040)."""
+
+
+def _shape_distance(a: Sequence[Point], b: Sequence[Point]) -> tuple[float, tuple[int, ...]]:
+    """The least, over assignments sigma of robots to b's slots, of the largest
+    |a_ij - b_sigma(i)sigma(j)|: how far apart the monitor's and the controller's arrival
+    test sees the two shapes. Exhaustive up to EXHAUSTIVE_ROBOTS robots, else the assignment
+    of least squared distance between the centred offsets."""
+    r = len(a)
+    if r <= EXHAUSTIVE_ROBOTS:
+        candidates: Iterable[tuple[int, ...]] = itertools.permutations(range(r))
+    else:
+        from scipy.optimize import linear_sum_assignment
+
+        ca, cb = _centred(a), _centred(b)
+        cost = [[(xa - xb) ** 2 + (ya - yb) ** 2 for xb, yb in cb] for xa, ya in ca]
+        candidates = [tuple(int(k) for k in linear_sum_assignment(cost)[1])]
+    return min(((_largest_pair_gap(a, b, sigma), sigma) for sigma in candidates),
+               key=lambda found: found[0])
+
+
+def _centred(points: Sequence[Point]) -> list[Point]:
+    mx = sum(x for x, _ in points) / len(points)
+    my = sum(y for _, y in points) / len(points)
+    return [(x - mx, y - my) for x, y in points]
+
+
+def _largest_pair_gap(a: Sequence[Point], b: Sequence[Point], sigma: Sequence[int]) -> float:
+    return max((math.hypot(a[i][0] - a[j][0] - b[sigma[i]][0] + b[sigma[j]][0],
+                           a[i][1] - a[j][1] - b[sigma[i]][1] + b[sigma[j]][1])
+                for i, j in itertools.combinations(range(len(a)), 2)), default=0.0)
+
+
+def formations_too_alike(tree: sx.File, mission: Mission) -> Iterator[Diagnostic]:
+    """Two formations within 2 x formation_tolerance of each other (under the best
+    assignment) share arrivals: a swarm halfway between them is within the tolerance of
+    both, so neither the controller nor the monitor can tell which one it is in."""
+    tolerance = mission.params.formation_tolerance
+    for f, g in itertools.combinations(mission.formations, 2):
+        if len(f.offsets) != len(g.offsets) or len(f.offsets) < 2:
+            continue
+        gap, sigma = _shape_distance(f.offsets, g.offsets)
+        if gap > 2.0 * tolerance:
+            continue
+        slots = ", ".join(f"{i} -> {k}" for i, k in enumerate(sigma))
+        yield warning("W409", f"formations '{f.name}' and '{g.name}' are {gap:.3g} m apart "
+                              f"under the best assignment of robots to slots ({slots}), not "
+                              f"more than 2 x formation_tolerance = {2 * tolerance:g} m: a swarm "
+                              "within the tolerance of one can be within it of the other",
+                      g.span, notes=[Note(f"'{f.name}' is here", f.span)],
+                      suggestion=f"make the two shapes differ by more than {2 * tolerance:g} m, "
+                                 f"or set formation_tolerance below {gap / 2:.3g}")
+
+
 def unused_inputs(tree: sx.File, mission: Mission) -> Iterator[Diagnostic]:
     """Inputs no clause mentions: each still multiplies the game's input space."""
     used = {a.name for clause in (*mission.assumptions, *mission.guarantees)
@@ -311,6 +367,7 @@ CHECKS: tuple[Check, ...] = (
     vacuous_guarantees,
     arrival_outside_the_cell,
     formations_touching_walls,
+    formations_too_alike,
     unused_inputs,
     assumptions_about_the_swarm,
     implied_liveness,

@@ -46,13 +46,13 @@ from swarmspec.monitor.report import (
     report_json,
 )
 from swarmspec.monitor.semantics import holds
-from swarmspec.monitor.word import liveness_horizon, moves
+from swarmspec.monitor.word import different_mission, liveness_horizon, moves
 from swarmspec.record import Run
 
 __all__ = ["CHECK_ORDER", "EXCUSED", "FAILURE", "GEOMETRY_TOLERANCE", "INFO",
            "SETTLE_ALLOWANCE", "SEVERITIES", "SPEED_TOLERANCE",
            "WARNING", "CheckRow", "Finding", "LivenessStat", "MonitorReport", "check",
-           "exit_code", "holds", "liveness_horizon", "moves", "render_table",
+           "different_mission", "exit_code", "holds", "liveness_horizon", "moves", "render_table",
            "report_json"]
 
 

@@ -5,8 +5,10 @@ Never excused: the QP's runtime guarantees do not depend on the inputs.
   * obstacles: every robot's disc (its radius) does not overlap an obstacle
     cell, exact disc-versus-square geometry, 1e-3 m tolerance;
   * boundary: every disc inside the workspace, 1e-3 m tolerance;
-  * speed: |u_i| <= max_speed + 1e-9 on every sample;
-  * motion: the recorded positions move no faster than max_speed between samples;
+  * speed: every command |u_i| <= max_speed + 1e-9 on every sample, whatever the plant;
+  * motion: the recorded positions between samples, and the robots' recorded actual
+    velocities, no faster than the plant's declared envelope: max_speed x (1 + its
+    speed_overshoot; 0 for the ideal and lag plants; record.PlantInfo);
   * settle: time_reached - time_chosen <= 1.05 settle_time for every letter;
     a target still unreached when the run ended is fine only if the run ended
     within 1.05 settle_time of choosing it;
@@ -181,10 +183,23 @@ def check_speed(mission: Mission, run: Run, found: Findings) -> Stats:
     return {"max_speed": float(worst[k])}
 
 
-def check_motion(mission: Mission, run: Run, found: Findings) -> Stats:
-    """The recorded positions themselves never move faster than max_speed."""
-    x, t = run.positions, run.times
+def _envelope(mission: Mission, run: Run) -> tuple[float, str]:
+    """The actual speed the run's plant may reach (m/s), and how to say it."""
     limit = mission.params.max_speed
+    overshoot = run.plant.speed_overshoot
+    if not overshoot:
+        return limit, f"max_speed {limit} m/s"
+    return limit * (1.0 + overshoot), (f"the {run.plant.name} plant's envelope "
+                                       f"{limit * (1.0 + overshoot):.3f} m/s = max_speed "
+                                       f"{limit} m/s + {overshoot:.0%}")
+
+
+def check_motion(mission: Mission, run: Run, found: Findings) -> Stats:
+    """The recorded positions and actual velocities never move faster than the plant's
+    envelope: max_speed, plus the overshoot the plant declares (the commands themselves are
+    held to max_speed by `check_speed`)."""
+    x, t = run.positions, run.times
+    limit, envelope = _envelope(mission, run)
     if len(t) < 2:
         found.row("motion", "one sample")
         return {}
@@ -195,12 +210,37 @@ def check_motion(mission: Mission, run: Run, found: Findings) -> Stats:
     for _, _, k in _episodes(bad, worst, lowest=False):
         i = int(np.argmax(speed[k]))
         found.add("motion", FAILURE, f"robot {i} moves {worst[k] * dt[k]:.3f} m in "
-                                     f"{dt[k]:.3f} s ({worst[k]:.2f} m/s, max_speed {limit} "
-                                     f"m/s) between t = {t[k]:.2f} and {t[k + 1]:.2f} s",
-                  t[k])
+                                     f"{dt[k]:.3f} s ({worst[k]:.2f} m/s, {envelope}) "
+                                     f"between t = {t[k]:.2f} and {t[k + 1]:.2f} s", t[k])
     k = int(np.argmax(worst))
-    found.row("motion", f"positions move at most {worst[k]:.3f} m/s between samples")
-    return {"max_position_speed": float(worst[k])}
+    stats = {"max_position_speed": float(worst[k])}
+    row = f"positions move at most {worst[k]:.3f} m/s between samples"
+    actual = _check_actual(run, limit, envelope, found)
+    if actual is not None:
+        stats["max_actual_speed"] = actual
+        row += f", actual speed at most {actual:.3f} m/s"
+    found.row("motion", f"{row}; limit {envelope}")
+    return stats
+
+
+def _check_actual(run: Run, limit: float, envelope: str, found: Findings) -> float | None:
+    """The robots' recorded actual velocities within the envelope; the highest speed (None:
+    a record without them, or with malformed ones)."""
+    v, t = run.actual_velocities, run.times
+    if v is None:
+        return None
+    if v.shape != run.positions.shape or not np.all(np.isfinite(v)):
+        found.add("motion", FAILURE, f"the actual velocities have shape {v.shape} (positions "
+                                     f"{run.positions.shape}) or non-finite numbers", 0.0)
+        return None
+    speed = np.linalg.norm(v, axis=2)
+    worst = speed.max(axis=1)
+    bad = worst > limit + SPEED_TOLERANCE
+    for a, b, k in _episodes(bad, worst, lowest=False):
+        i = int(np.argmax(speed[k]))
+        found.add("motion", FAILURE, f"robot {i} flies at {worst[k]:.3f} m/s ({envelope}) "
+                                     f"during t = {t[a]:.2f}..{t[b - 1]:.2f} s", t[k])
+    return float(worst.max())
 
 
 def check_settle(mission: Mission, run: Run, found: Findings) -> Stats:

@@ -90,13 +90,34 @@ def check_record(mission: Mission, run: Run, found: Findings) -> bool:
     problems = _record_problems(mission, run)
     for p in problems:
         found.add("record", FAILURE, p)
-    if run.source_sha256 and mission.source_sha256 and run.source_sha256 != \
+    other = different_mission(mission, run)
+    if other is not None:
+        found.add("record", FAILURE, other)
+    elif run.source_sha256 and mission.source_sha256 and run.source_sha256 != \
             mission.source_sha256:
         found.add("record", WARNING, "the run was recorded for a different version of the "
                                      "mission file (source_sha256 differs)")
     found.row("record", f"{len(run.word)} letters, {len(run.times)} samples, "
                         f"{run.duration:.2f} s")
     return not problems
+
+
+def different_mission(mission: Mission, run: Run) -> str | None:
+    """Why `mission` is not the one the run was recorded for, nor another version of its
+    file (its robots, formations or inputs are not the run's), or None. A version that only
+    moved regions or changed clauses is still checked, with a warning."""
+    if not run.source_sha256 or run.source_sha256 == mission.source_sha256:
+        return None
+    robots = run.positions.shape[1] if run.positions.ndim == 3 else None
+    differs = [what for what, recorded, given in (
+        ("robots", robots, mission.params.robots),
+        ("formations", run.formation_names, mission.formation_names),
+        ("inputs", run.input_names, tuple(i.name for i in mission.inputs))) if recorded != given]
+    if not differs:
+        return None
+    return (f"{mission.file} is not the mission this run was recorded for "
+            f"({run.mission_file}): its {' and '.join(differs)} differ; give the run's "
+            "mission with --mission FILE")
 
 
 def _record_problems(mission: Mission, run: Run) -> list[str]:

@@ -21,6 +21,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+from swarmspec import formula
 from swarmspec.abstraction import reach
 from swarmspec.abstraction.dfts import Dfts
 from swarmspec.controller.program import Edge, StateKey
@@ -205,6 +206,9 @@ def _classify(mission: Mission, geometric: Dfts, dfts: Dfts, pruned: Sequence[Ed
     space, game = counter.space, counter.game
     where = _state_text(mission, start.state)
     if counter.stuck(start):
+        broken = false_at(counter, core, start)
+        if broken is not None:
+            return _broken_at_start(mission, where, broken, counter, start), None
         return Reason("initial", f"at the start {where} the swarm has no move the safety "
                                  "guarantees allow"), None
     for clause in core:
@@ -228,6 +232,47 @@ def _classify(mission: Mission, geometric: Dfts, dfts: Dfts, pruned: Sequence[Ed
     what = f"'{denied.text}'" if denied else "the safety guarantees"
     return Reason("counter-play", f"from {where} the environment can keep its assumptions and "
                                   f"still deny {what}"), None
+
+
+def false_at(counter: CounterStrategy, core: Sequence[Clause], pos: Position
+             ) -> Clause | None:
+    """The first safety guarantee of `core` that is false at `pos` whatever comes next (a
+    safety guarantee holds at every step, the first one included)."""
+    compiler, bits = counter.game.clauses.compiler, counter.bits(pos)
+    for clause in core:
+        if clause.kind is ClauseKind.SAFETY and \
+                counter.bdd.let(bits, compiler.compile(clause.body)) == counter.bdd.false:
+            return clause
+    return None
+
+
+def valuation_text(counter: CounterStrategy, clause: Clause, pos: Position) -> str:
+    """The value of each atom of `clause` at `pos` (the ones under `next` excluded: they
+    are about the step after), e.g. 'home = true, column = false'."""
+    compiler, bits = counter.game.clauses.compiler, counter.bits(pos)
+    nexts = {id(a) for n in formula.walk(clause.body) if isinstance(n, formula.Next)
+             for a in formula.atoms(n.operand)}
+    values: dict[str, bool] = {}
+    for atom in formula.atoms(clause.body):
+        if id(atom) not in nexts:
+            text = formula.to_text(atom)
+            values.setdefault(text, counter.bdd.let(bits, compiler.compile(atom))
+                              == counter.bdd.true)
+    return ", ".join(f"{name} = {str(v).lower()}" for name, v in values.items())
+
+
+def _broken_at_start(mission: Mission, where: str, clause: Clause, counter: CounterStrategy,
+                     start: Position) -> Reason:
+    s = clause.span
+    inputs = ", ".join(f"{i.name} = {str(i.domain[v]).lower()}"
+                       for i, v in zip(mission.inputs, start.inputs, strict=True))
+    values = valuation_text(counter, clause, start)
+    return Reason("initial", f"at the start {where}{f' with {inputs}' if inputs else ''} the "
+                             f"safety guarantee '{' '.join(clause.text.split())}' "
+                             f"(line {s.line}) is already false"
+                             f"{f': {values}' if values else ''}; it holds at every step, the "
+                             "first one included: start elsewhere or in another formation, or "
+                             "weaken the guarantee", spans=(s,))
 
 
 def _state_text(mission: Mission, state: StateKey) -> str:

@@ -9,14 +9,16 @@
 The paper's Fig. 3 is in `paper_figures.py`. The drawing helpers here (robot
 discs, trajectories, legend handles, figure and PNG) are shared with both.
 
-Colours: a region whose name looks like a start (home, start, dock, base, ...)
-is yellow, one that looks like a goal (goal, target, ...) blue, obstacles red,
-every other region a light colour from a palette, labelled with its name.
+Colours, by what a region is in the mission, never by its name (`region_colors`,
+docs/simulation.md): obstacles red, the start region yellow, the goal regions (those a
+liveness guarantee names) blues, every other region a light colour; each region its own
+colour, labelled with its name and listed in the legend.
 """
 
 from __future__ import annotations
 
-import re
+import colorsys
+import textwrap
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -28,13 +30,14 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.axes import Axes  # noqa: E402
 from matplotlib.collections import PatchCollection  # noqa: E402
+from matplotlib.colors import to_hex  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.patches import Circle, Patch, Rectangle  # noqa: E402
 
-from swarmspec import files  # noqa: E402
+from swarmspec import files, formula  # noqa: E402
 from swarmspec.controller.program import State  # noqa: E402
-from swarmspec.mission import OBSTACLE, Mission, Region  # noqa: E402
+from swarmspec.mission import OBSTACLE, ClauseKind, Mission  # noqa: E402
 from swarmspec.record import Letter, Run  # noqa: E402
 
 HOME_COLOR = "#f7d33c"      # yellow
@@ -44,44 +47,66 @@ FREE_COLOR = "#ffffff"
 GRID_COLOR = "#9a9a9a"
 PATH_COLOR = "#1f4fd1"      # the abstract run (Fig. 2)
 PALETTE = ("#bfe3b4", "#d9c8ec", "#ffd9b0", "#b9e3e8", "#f3c4d6", "#e0e0a8", "#c9d7f2")
+CAPTION_WIDTH = 30
+"""Characters per line of a strip panel's caption: at 9 pt, narrower than a panel."""
+CAPTION_CHANGES = 2
+"""Changes of one input a strip caption lists one by one; more are merged into a count."""
 ROBOT_COLORS = ("#1b9e77", "#d95f02", "#7570b3", "#e7298a", "#66a61e", "#e6ab02",
                 "#a6761d", "#666666", "#1f78b4", "#b2df8a")
 
-_HOME = re.compile(r"home|start|dock|base|depot|charg|origin|nest|launch", re.I)
-_GOAL = re.compile(r"goal|target|dest|finish|exit|sink", re.I)
+GOAL_COLORS = (GOAL_COLOR, "#1b3f8a", "#8fb8ec", "#2a9d9d", "#5b5bd6", "#0b6fa4")
+"""Blues (and blue-greens) for the goal regions, in the order the mission declares them."""
 
 
 def robot_color(i: int) -> str:
     return ROBOT_COLORS[i % len(ROBOT_COLORS)]
 
 
-def region_color(name: str, index: int = 0) -> str:
-    """The fill colour of a region named `name` (the index picks the palette entry)."""
-    if name == OBSTACLE:
-        return OBSTACLE_COLOR
-    if _HOME.search(name):
-        return HOME_COLOR
-    if _GOAL.search(name):
-        return GOAL_COLOR
-    return PALETTE[index % len(PALETTE)]
+def _spread(palette: Sequence[str], count: int, saturation: float, value: float,
+            hues: tuple[float, float] = (0.0, 1.0)) -> list[str]:
+    """`count` distinct colours: the palette's while it lasts, else `count` evenly spaced
+    hues in `hues` (so that no two regions ever share a colour, however many there are)."""
+    if count <= len(palette):
+        return list(palette[:count])
+    lo, hi = hues
+    return [to_hex(colorsys.hsv_to_rgb(lo + (hi - lo) * k / count, saturation, value))
+            for k in range(count)]
 
 
-def _rank(region: Region) -> int:
-    """Drawing order: light regions first, then home/goal, obstacles last (on top)."""
-    if region.name == OBSTACLE:
-        return 3
-    if _HOME.search(region.name) or _GOAL.search(region.name):
-        return 2
-    return 1
+def start_region(mission: Mission) -> str | None:
+    """The region drawn as the start: the first declared that holds every start cell."""
+    cells = set(mission.start.cells)
+    return next((r.name for r in mission.regions
+                 if r.name != OBSTACLE and cells <= r.cells), None)
 
 
-def _region_colors(mission: Mission) -> dict[str, str]:
-    colors, light = {}, 0
-    for region in mission.regions:
-        colors[region.name] = region_color(region.name, light)
-        if _rank(region) == 1:
-            light += 1
+def region_roles(mission: Mission) -> dict[str, str]:
+    """Region name -> "obstacle", "start" (`start_region`), "goal" (named in a liveness
+    guarantee: a place the swarm must keep visiting) or "other"."""
+    named = {a.name for c in mission.guarantees if c.kind is ClauseKind.LIVENESS
+             for a in formula.atoms(c.body)}
+    start = start_region(mission)
+    return {r.name: "obstacle" if r.name == OBSTACLE else "start" if r.name == start
+            else "goal" if r.name in named else "other" for r in mission.regions}
+
+
+def region_colors(mission: Mission) -> dict[str, str]:
+    """Region name -> fill colour, by the rule of docs/simulation.md: obstacles red, the
+    start region yellow, the goal regions blues, every other region a light colour of its
+    own, each in declaration order; no two regions alike, whatever their names."""
+    roles = region_roles(mission)
+    goals = [name for name, role in roles.items() if role == "goal"]
+    others = [name for name, role in roles.items() if role == "other"]
+    colors = {name: OBSTACLE_COLOR if role == "obstacle" else HOME_COLOR
+              for name, role in roles.items() if role in ("obstacle", "start")}
+    colors |= zip(goals, _spread(GOAL_COLORS, len(goals), 0.7, 0.8, (0.5, 0.7)), strict=True)
+    # light hues from green to pink: yellow and red mean the start and the obstacles
+    colors |= zip(others, _spread(PALETTE, len(others), 0.3, 0.95, (0.25, 0.95)), strict=True)
     return colors
+
+
+_RANKS = {"other": 1, "start": 2, "goal": 2, "obstacle": 3}
+"""Drawing order: light regions first, then the start and the goals, obstacles on top."""
 
 
 def _label_cell(cells: Sequence[tuple[int, int]], used: set[tuple[int, int]]
@@ -100,12 +125,13 @@ def plot_map(ax: Axes, mission: Mission, *, labels: bool = True, legend: bool = 
     """Draw the workspace on `ax`; returns region name -> colour (for legends)."""
     grid = mission.grid
     s = grid.cell_size
-    colors = _region_colors(mission)
+    colors = region_colors(mission)
+    ranks = {name: _RANKS[role] for name, role in region_roles(mission).items()}
     ax.add_patch(Rectangle((0, 0), grid.width, grid.height, facecolor=FREE_COLOR,
                            edgecolor="none", zorder=0))
     used: set[tuple[int, int]] = set()
     texts = []
-    for region in sorted(mission.regions, key=_rank):
+    for region in sorted(mission.regions, key=lambda r: ranks[r.name]):
         cells = sorted(c for c in region.cells if grid.contains(c))
         if not cells:
             continue
@@ -113,16 +139,16 @@ def plot_map(ax: Axes, mission: Mission, *, labels: bool = True, legend: bool = 
             cells = [c for c in cells if c not in grid.obstacles] or cells
         patches = [Rectangle((c * s, r * s), s, s) for c, r in cells]
         ax.add_collection(PatchCollection(patches, facecolor=colors[region.name],
-                                          edgecolor="none", alpha=alpha, zorder=1 + _rank(region)
-                                          * 0.1))
+                                          edgecolor="none", alpha=alpha,
+                                          zorder=1 + ranks[region.name] * 0.1))
         if labels and region.name != OBSTACLE:
             cell = _label_cell(cells, used)
             if cell is not None:
                 used.add(cell)
-                texts.append((cell, region.name, _rank(region) == 2))
+                texts.append((cell, region.name, ranks[region.name] == 2))
     fontsize = max(5.0, min(8.0, 60.0 / max(grid.columns, grid.rows)))
     for (c, r), name, strong in texts:  # in the cell's upper left corner, clear of robots
-        color = "white" if strong and region_color(name) == GOAL_COLOR else "#222222"
+        color = "white" if strong and colors[name] != HOME_COLOR else "#222222"
         ax.text((c + 0.06) * s, (r + 0.94) * s, _short(name), ha="left", va="top",
                 fontsize=fontsize, color=color, zorder=2.5,
                 fontweight="bold" if strong else "normal")
@@ -159,9 +185,11 @@ def _tick_step(extent: float) -> float:
 
 
 def region_handles(mission: Mission) -> list[Patch]:
-    colors = _region_colors(mission)
+    """One legend entry per region, in its colour: obstacles, start and goals first."""
+    colors = region_colors(mission)
+    roles = region_roles(mission)
     handles = []
-    for region in sorted(mission.regions, key=lambda r: -_rank(r)):
+    for region in sorted(mission.regions, key=lambda r: -_RANKS[roles[r.name]]):
         if region.cells:
             handles.append(Patch(facecolor=colors[region.name], edgecolor=GRID_COLOR,
                                  label=region.name))
@@ -271,24 +299,42 @@ def _value_text(value: object) -> str:
     return str(value).lower() if isinstance(value, bool) else str(value)
 
 
-def inputs_over(run: Run, a: int, b: int) -> str:
-    """What the inputs did over samples a..b-1 (b starts the next panel), one clause per
-    input: 'battery: true' or 'battery: true -> false at 14.0 s'."""
+def input_events(run: Run, a: int, b: int) -> list[str]:
+    """What each input did over samples a..b-1 (b starts the next panel), one clause per
+    input: 'battery: true', 'battery: true -> false at 14.0 s', or, past
+    `CAPTION_CHANGES` changes, merged into 'battery: true, 5 changes in 12.0-18.3 s, ends
+    false' (a caption lists every change only while it stays short)."""
     if not run.input_names:
-        return "no inputs"
+        return ["no inputs"]
     last = max(a, b - 1)
     index = run.valuation_index[a: last + 1]
     changes = [a + int(k) + 1 for k in np.flatnonzero(np.diff(index))]
     clauses = []
     for i, name in enumerate(run.input_names):
-        text = _value_text(run.valuations[int(index[0])][i])
-        for k in changes:
-            before = run.valuations[int(run.valuation_index[k - 1])][i]
-            after = run.valuations[int(run.valuation_index[k])][i]
-            if after != before:
-                text += f" -> {_value_text(after)} at {run.times[k]:.1f} s"
+        first = run.valuations[int(index[0])][i]
+        mine = [(k, run.valuations[int(run.valuation_index[k])][i]) for k in changes
+                if run.valuations[int(run.valuation_index[k])][i]
+                != run.valuations[int(run.valuation_index[k - 1])][i]]
+        text = _value_text(first)
+        if len(mine) > CAPTION_CHANGES:
+            text += (f", {len(mine)} changes in {run.times[mine[0][0]]:.1f}-"
+                     f"{run.times[mine[-1][0]]:.1f} s, ends {_value_text(mine[-1][1])}")
+        else:
+            text += "".join(f" -> {_value_text(v)} at {run.times[k]:.1f} s" for k, v in mine)
         clauses.append(f"{name}: {text}")
-    return ", ".join(clauses)
+    return clauses
+
+
+def inputs_over(run: Run, a: int, b: int) -> str:
+    """`input_events` in one line."""
+    return ", ".join(input_events(run, a, b))
+
+
+def caption(run: Run, a: int, b: int, width: int = CAPTION_WIDTH) -> str:
+    """A strip panel's caption: one line per input, each wrapped to `width` characters, so
+    that it stays under its own panel and never runs into the next one."""
+    return "\n".join("\n".join(textwrap.wrap(clause, width, subsequent_indent="  "))
+                     for clause in input_events(run, a, b))
 
 
 def _moves(run: Run) -> int:
@@ -397,6 +443,11 @@ def strip_bounds(run: Run, panels: int = 5) -> list[tuple[int, int]]:
 def plot_strip(mission: Mission, run: Run, path: str | Path, panels: int = 5) -> Path:
     """Fig. 1: the run split in time; each panel shows its trajectory segment, the
     formation at its end, and in its caption what the inputs did over it."""
+    return save_png(strip_figure(mission, run, panels), path)
+
+
+def strip_figure(mission: Mission, run: Run, panels: int = 5) -> Figure:
+    """The figure of `plot_strip`, not yet saved."""
     bounds = strip_bounds(run, panels)
     count = len(bounds)
     aspect = mission.grid.height / mission.grid.width
@@ -411,8 +462,8 @@ def plot_strip(mission: Mission, run: Run, path: str | Path, panels: int = 5) ->
         draw_swarm(ax, run.positions[b], mission.params.radius, order=slot_order(run, b))
         target = run.formation_names[int(run.target_formations[max(a, b - 1)])]
         ax.set_title(f"t = {run.times[a]:.1f}–{run.times[b]:.1f} s, {target}", fontsize=9)
-        caption = inputs_over(run, a, b)
-        ax.set_xlabel(f"x [m]\n({chr(ord('a') + p)}) {caption}", fontsize=9)
+        ax.set_xlabel(f"x [m]\n({chr(ord('a') + p)}) {caption(run, a, b)}", fontsize=9,
+                      linespacing=1.15)
         if p:
             ax.set_ylabel("")
         ax.tick_params(labelsize=7)
@@ -423,7 +474,7 @@ def plot_strip(mission: Mission, run: Run, path: str | Path, panels: int = 5) ->
     tail = (f" (no moves after t = {run.times[end]:.1f} s of {run.duration:.1f} s)"
             if end < len(run.times) - 1 else "")
     fig.suptitle(f"{mission.name}: the run in {count} panels{tail}", fontsize=10)
-    return save_png(fig, path)
+    return fig
 
 
 def plot_abstract(mission: Mission, run: Run, path: str | Path) -> Path:
@@ -434,13 +485,14 @@ def plot_abstract(mission: Mission, run: Run, path: str | Path) -> Path:
 
     grid = mission.grid
     s = grid.cell_size
-    colors = _region_colors(mission)
+    colors = region_colors(mission)
+    ranks = {name: _RANKS[role] for name, role in region_roles(mission).items()}
     names = list(mission.formation_names)
     fig = new_figure(7.0, 6.4)
     ax = fig.add_subplot(1, 1, 1, projection="3d", computed_zorder=False)
     special = {}
-    for region in sorted(mission.regions, key=_rank):
-        if _rank(region) >= 2:
+    for region in sorted(mission.regions, key=lambda r: ranks[r.name]):
+        if ranks[region.name] >= 2:
             for cell in region.cells:
                 special[cell] = colors[region.name]
     for z in range(len(names)):
@@ -475,8 +527,7 @@ def plot_abstract(mission: Mission, run: Run, path: str | Path) -> Path:
     ax.view_init(elev=22, azim=-58)
     handles = [Line2D([], [], color=PATH_COLOR, lw=2, label="abstract run"),
                Line2D([], [], color="red", marker="o", ls="none", label="waypoints"),
-               *[h for h in region_handles(mission) if h.get_label() in
-                 {r.name for r in mission.regions if _rank(r) >= 2}]]
+               *[h for h in region_handles(mission) if ranks.get(str(h.get_label()), 0) >= 2]]
     ax.legend(handles=handles, loc="upper left", fontsize=8, frameon=False)
     distinct = len({(x.cell, x.formation) for x in run.word})
     ax.set_title(f"{mission.name}: {_moves(run)} moves through {distinct} abstract states",

@@ -177,7 +177,7 @@ def _check_extent(ctx: Context, stmt: sx.FormationStmt, f: Formation, radius: fl
     if reach[far] <= MAX_FORMATION_EXTENT * cell_size:
         return
     ctx.report(error(
-        "E410", f"in formation '{f.name}' robot {far + 1} reaches {_g(reach[far])} m from the "
+        "E410", f"in formation '{f.name}' robot {far} reaches {_g(reach[far])} m from the "
                 f"centroid (offset plus radius), more than {MAX_FORMATION_EXTENT} cells of "
                 f"{_g(cell_size)} m", stmt.offsets[far].span,
         suggestion="offsets are in metres, relative to the centroid: use larger cells or a "
@@ -201,7 +201,7 @@ def _check_separation(ctx: Context, stmt: sx.FormationStmt, f: Formation, swarm:
         notes.append(Note(f"{others} more pair{'s are' if others > 1 else ' is'} "
                           "too close as well"))
     ctx.report(error(
-        "E402", f"in formation '{f.name}' robots {i + 1} and {j + 1} are {gap:.3g} m "
+        "E402", f"in formation '{f.name}' robots {i} and {j} are {gap:.3g} m "
                 f"apart, closer than the separation {swarm.separation:g} m",
         replace(stmt.offsets[i].span, end_line=stmt.offsets[j].span.end_line,
                 end_column=stmt.offsets[j].span.end_column),

@@ -26,7 +26,7 @@ from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field, fields
 from enum import IntEnum
 from functools import cache
-from typing import Any, NamedTuple, Self
+from typing import Any, NamedTuple, Self, TypeVar
 
 import casadi as ca
 import numpy as np
@@ -55,6 +55,10 @@ MISSION = {
         "radius": 0.05,
         "separation": 0.3,
         "max_speed": 5.0,
+        "control_period": 0.01,
+        "velocity_lag": 0.0,
+        "position_noise": 0.0,
+        "max_accel": None,
         "settle_time": 4.0,
         "mu": 1.5,
         "goal_tolerance": 0.15,
@@ -77,6 +81,33 @@ SOURCE_LINES = {
     "guarantee always eventually (goal & triangle)": 58,
     "guarantee always eventually battery": 59,
 }
+
+# The assumptions, to name the one that inputs break: (kind, text, FILE:LINE:COLUMN, body);
+# "init" ones (and the inputs' declared initial values) hold for the initial inputs, "safety"
+# ones for every new input values (body: nested tuples, see `holds` below).
+ASSUMPTIONS = (
+    ("init", "input battery starts true", "specs/paper_case.swarm:50:1", ("input", "battery")),
+    (
+        "safety",
+        "always (!battery & home -> next battery)",
+        "specs/paper_case.swarm:54:1",
+        (
+            "implies",
+            ("and", ("not", ("input", "battery")), ("region", "home")),
+            ("next", ("input", "battery")),
+        ),
+    ),
+    (
+        "safety",
+        "always (!battery & !home -> next !battery)",
+        "specs/paper_case.swarm:55:1",
+        (
+            "implies",
+            ("and", ("not", ("input", "battery")), ("not", ("region", "home"))),
+            ("next", ("not", ("input", "battery"))),
+        ),
+    ),
+)
 
 # --- the strategy: a Mealy machine with 29 nodes -----------------------------------------
 # A reference is a node (>= 0), -1 (NOT_ADMISSIBLE: the inputs break a safety
@@ -256,6 +287,19 @@ class QpParams:
                                unit="m", **_LENGTH)
     max_speed: float = _param(5.0, "swarm", "u_max: top speed of every robot", unit="m/s",
                               **_POSITIVE, maximum=1000.0)
+    control_period: float = _param(0.01, "swarm", "the period at which the controller is "
+                                   "called (it caps the barrier rate at 1/period)", unit="s",
+                                   **_POSITIVE, maximum=1.0)
+    velocity_lag: float = _param(0.0, "swarm", "first-order time constant of velocity "
+                                 "tracking (0: the robots take the commanded velocity at once)",
+                                 unit="s", minimum=0.0, maximum=10.0)
+    position_noise: float = _param(0.0, "swarm", "bound on the error of every measured "
+                                   "position (the barriers keep this much more room)", unit="m",
+                                   minimum=0.0, maximum=1.0)
+    max_accel: float | None = _param(None, "swarm", "acceleration bound of every robot (none: "
+                                     "unbounded); commands change by at most max_accel x "
+                                     "control_period a step", unit="m/s^2", kind="optional",
+                                     **_POSITIVE, maximum=1.0e4)
     settle_time: float = _param(4.0, "control", "T_ud: fixed-time bound on reaching the next "
                                 "abstract state", unit="s", minimum=0.1, maximum=3600.0)
     mu: float = _param(1.5, "control", "fixed-time CLF exponent parameter (> 1)",
@@ -329,11 +373,30 @@ class QpParams:
         return self.max_speed * math.cos(math.pi / self.polygon_sides)
 
     @property
+    def barrier_rate(self) -> float:
+        """gamma, the barrier rows' rate: max_barrier_rate, capped at 1 / control_period (above
+        it a held command can cross a barrier between two calls) and, with a velocity lag
+        tau, at 1 / (4 tau) (above it the lagged approach to a barrier overshoots);
+        docs/refinement.md, "The declared robot model"."""
+        caps = [self.max_barrier_rate, 1.0 / self.control_period]
+        if self.velocity_lag > 0:
+            caps.append(1.0 / (4.0 * self.velocity_lag))
+        return min(caps)
+
+    @property
+    def lag_gain(self) -> float:
+        """1 - exp(-period / tau): how far one period moves the velocity towards the command
+        (1 without lag)."""
+        if self.velocity_lag <= 0:
+            return 1.0
+        return -math.expm1(-self.control_period / self.velocity_lag)
+
+    @property
     def collision_radius(self) -> float:
         """Distance beyond which a pair is dropped from the collision CBF in "local" mode."""
         if self.local_radius is not None:
             return self.local_radius
-        return self.separation + 2.0 * self.max_speed * 0.02
+        return self.separation + 2.0 * self.max_speed * max(self.control_period, 0.02)
 
 
 def param_specs(block: str | None = None) -> dict[str, Param]:
@@ -451,11 +514,12 @@ class Form:
     def clf(self, rows: Rows, terms: Terms, h: ca.SX) -> None:
         raise NotImplementedError
 
-    def barrier(self, rows: Rows, terms: Terms, h: ca.SX) -> None:
-        """dh u >= -gamma max(h, 0): the loosest rate the delta2 bound allows, and no demand
-        to recover where h < 0 (u = 0 always satisfies it)."""
+    def barrier(self, rows: Rows, terms: Terms, h: ca.SX, push: Entry = 0.0) -> None:
+        """dh u >= -gamma max(h, 0) + push: the loosest rate the delta2 bound allows, and no
+        demand to recover where h < 0 (u = 0 satisfies it unless `push`, the noise term of a
+        pair, is positive)."""
         rows.at_most([(col, -val) for col, val in terms],
-                     self.p.max_barrier_rate * ca.fmax(h, 0))
+                     self.p.barrier_rate * ca.fmax(h, 0) - push)
 
 
 class PaperForm(Form):
@@ -466,8 +530,12 @@ class PaperForm(Form):
     def clf(self, rows: Rows, terms: Terms, h: ca.SX) -> None:
         rows.at_most([*terms, (rows.slack["delta1"], -h)], clf_rhs(h, self.p))
 
-    def barrier(self, rows: Rows, terms: Terms, h: ca.SX) -> None:
-        rows.at_least_zero([*terms, (rows.slack["delta2"], h)])
+    def barrier(self, rows: Rows, terms: Terms, h: ca.SX, push: Entry = 0.0) -> None:
+        if isinstance(push, float) and push == 0.0:
+            rows.at_least_zero([*terms, (rows.slack["delta2"], h)])
+        else:
+            rows.at_most([(col, -val) for col, val in terms] + [(rows.slack["delta2"], -h)],
+                         -push)
 
 
 class SplitForm(Form):
@@ -512,11 +580,22 @@ def speed_polygon(rows: Rows, r: int, p: QpParams) -> None:
             rows.at_most(robot_terms(i, math.cos(t), math.sin(t)), p.speed_apothem)
 
 
-def centroid_clf(rows: Rows, form: Form, x: ca.SX, w: ca.SX, r: int) -> None:
+def accel_rows(rows: Rows, r: int, previous: ca.SX, p: QpParams) -> None:
+    """|u - previous| <= max_accel control_period per component: the command changes no
+    faster than the robots can follow."""
+    assert p.max_accel is not None
+    step = p.max_accel * p.control_period
+    for i in range(r):
+        for k in (0, 1):
+            rows.at_most([(2 * i + k, 1.0)], previous[2 * i + k] + step)
+            rows.at_most([(2 * i + k, -1.0)], step - previous[2 * i + k])
+
+
+def centroid_clf(rows: Rows, form: Form, x: ca.SX, w: ca.SX, r: int, d_g: float) -> None:
     """The centroid CLF, h_W = |x_c - w|^2 - d_G^2."""
     xc = ca.vertcat(ca.sum1(x[0::2]), ca.sum1(x[1::2])) / r
     ew = xc - w
-    hw = ca.sumsqr(ew) - form.p.goal_tolerance ** 2
+    hw = ca.sumsqr(ew) - d_g ** 2
     form.clf(rows, [t for i in range(r) for t in robot_terms(i, 2.0 * ew[0] / r, 2.0 * ew[1] / r)],
              hw)
 
@@ -530,13 +609,25 @@ def formation_clfs(rows: Rows, form: Form, x: ca.SX, off: ca.SX,
         form.clf(rows, pair_terms(i, j, 2.0 * e[0], 2.0 * e[1]), ca.sumsqr(e) - d_f ** 2)
 
 
+def pair_barrier(dx: ca.SX, separation: Entry, p: QpParams) -> tuple[ca.SX, Entry]:
+    """h_D of a pair measured `dx` apart, and its noise term: with every position off by at
+    most e = position_noise, h_D = max(|dx| - 2e, 0)^2 - d_O^2 is at most the true pair's, and
+    push = 4 e (2 max_speed) covers the error of the gradient 2 dx (docs/refinement.md,
+    "The declared robot model"); without noise, |dx|^2 - d_O^2 and 0."""
+    noise = p.position_noise
+    if noise <= 0:
+        return ca.sumsqr(dx) - separation, 0.0
+    gap = ca.fmax(ca.norm_2(dx) - 2.0 * noise, 0.0)
+    return gap ** 2 - separation, 8.0 * noise * p.max_speed
+
+
 def collision_cbfs(rows: Rows, form: Form, x: ca.SX, r: int) -> None:
     """One collision CBF per pair, h_D = |x_ij|^2 - d_O^2."""
     for i in range(r):
         for j in range(i + 1, r):
             dx = x[2 * i:2 * i + 2] - x[2 * j:2 * j + 2]
-            form.barrier(rows, pair_terms(i, j, 2.0 * dx[0], 2.0 * dx[1]),
-                         ca.sumsqr(dx) - form.p.separation ** 2)
+            h, push = pair_barrier(dx, form.p.separation ** 2, form.p)
+            form.barrier(rows, pair_terms(i, j, 2.0 * dx[0], 2.0 * dx[1]), h, push)
 
 
 def collision_cbfs_local(rows: Rows, form: Form, x: ca.SX, sel: ca.SX, slots: int,
@@ -549,23 +640,29 @@ def collision_cbfs_local(rows: Rows, form: Form, x: ca.SX, sel: ca.SX, slots: in
         dx = ca.mtimes(xs, s)
         terms = [t for i in range(r)
                  for t in robot_terms(i, 2.0 * dx[0] * s[i], 2.0 * dx[1] * s[i])]
-        form.barrier(rows, terms, ca.sumsqr(dx) - form.p.separation ** 2 * ca.sumsqr(s) / 2.0)
+        # an empty slot (s = 0) reads 0 u >= -gamma max(h, 0) with h = 0 - 0: never binding
+        h, push = pair_barrier(dx, form.p.separation ** 2 * ca.sumsqr(s) / 2.0, form.p)
+        form.barrier(rows, terms, h, push * ca.sumsqr(s) / 2.0)
 
 
 def free_space_cbfs(rows: Rows, form: Form, x: ca.SX, box: ca.SX, hp: ca.SX, el: ca.SX,
                      r: int) -> None:
     """Per robot: the box walls, then the extra half-planes, then the ellipses."""
     p = form.p
+    # a linear barrier's gradient is exact under noise: moving it in by the noise bound
+    # makes the measured h a lower bound of the true one
+    noise = p.position_noise
     for i in range(r):
         xi = x[2 * i:2 * i + 2]
         on = box[4]  # 1: box active, 0: rows read 0 u + 1 (h = 1) and never constrain
         for k, sign in ((0, 1.0), (1, 1.0), (0, -1.0), (1, -1.0)):
             bound = box[k] if sign > 0 else box[k + 2]
             form.barrier(rows, [(2 * i + k, sign * on)],
-                         on * sign * (xi[k] - bound) + (1.0 - on))
+                         on * (sign * (xi[k] - bound) - noise) + (1.0 - on))
         for k in range(p.halfplanes):
             nx, ny, b = hp[3 * k], hp[3 * k + 1], hp[3 * k + 2]
-            form.barrier(rows, robot_terms(i, nx, ny), nx * xi[0] + ny * xi[1] - b)
+            form.barrier(rows, robot_terms(i, nx, ny),
+                         nx * xi[0] + ny * xi[1] - b - noise * ca.hypot(nx, ny))
         for k in range(p.ellipses):
             eta = el[6 * k:6 * k + 2]
             pm = ca.vertcat(ca.horzcat(el[6 * k + 2], el[6 * k + 3]),
@@ -769,6 +866,9 @@ class Formulation:
     conic: ca.Function
 
 
+_Symbol = TypeVar("_Symbol", ca.SX, ca.MX)
+
+
 class QpBuilder:
     """Builds the QP of one swarm shape (robots, formation pairs, collision slots, extra
     half-plane and ellipse slots): the parameter symbols, then per formulation its rows, cost
@@ -796,7 +896,20 @@ class QpBuilder:
         if self.local:
             symbols.append(ca.SX.sym("pair_select", self.slots * self.robots))
             names.append("pair_select")
+        if p.max_accel is not None:
+            symbols.append(ca.SX.sym("previous", nu))  # the last step's command
+            names.append("previous")
+        if p.velocity_lag > 0:
+            # where the robots come to rest if the command stops now: x + tau v, an exact
+            # single integrator under the lag (d/dt (x + tau v) = u), which the CLFs steer
+            symbols.append(ca.SX.sym("lead", nu))
+            names.append("lead")
         return symbols, names
+
+    def steered(self, args: Sequence[_Symbol]) -> _Symbol:
+        """The positions the CLFs and the fallback's reference steer: the lead point under a
+        velocity lag, else the positions themselves."""
+        return args[self.names.index("lead")] if "lead" in self.names else args[0]
 
     def formulation(self, form: Form) -> Formulation:
         z = Decision(self.robots, form.slacks)
@@ -833,10 +946,18 @@ class QpBuilder:
         x, w, off, box, hp, el = self.symbols[:6]
         rows = Rows(z)
         speed_polygon(rows, r, self.params)
+        if "previous" in self.names:
+            accel_rows(rows, r, self.symbols[self.names.index("previous")], self.params)
         if form.has_clfs:
-            centroid_clf(rows, form, x, w, r)
-            formation_clfs(rows, form, x, off, self.formation_pairs,
-                            self.params.formation_tolerance / (2.0 if self.local else 1.0))
+            # under a lag the CLFs bring the lead point into the middle of the arrival sets
+            # (half their tolerance): the robots, which trail it, then enter the sets proper
+            # (at the sets' edge they would only creep towards it)
+            inner = 0.5 if "lead" in self.names else 1.0
+            p = self.params
+            lead = self.steered(self.symbols)
+            centroid_clf(rows, form, lead, w, r, inner * p.goal_tolerance)
+            formation_clfs(rows, form, lead, off, self.formation_pairs,
+                            inner * p.formation_tolerance / (2.0 if self.local else 1.0))
         if self.local:
             collision_cbfs_local(rows, form, x, self.symbols[6], self.slots, r)
         else:
@@ -859,7 +980,7 @@ class QpBuilder:
         q = z.per_column(0.0, {"delta1": p.slack_weight, "delta2": 0.0})
         lbx = z.per_column(-p.max_speed, {"delta1": -inf, "delta2": 0.0})
         ubx = z.per_column(p.max_speed, {"delta1": 0.0 if certified else inf,
-                                         "delta2": p.max_barrier_rate})
+                                         "delta2": p.barrier_rate})
         return q, lbx, ubx
 
     def _answer(self, f: Formulation, args: list[ca.MX]) -> Answer:
@@ -868,8 +989,8 @@ class QpBuilder:
         q, lbx, ubx = self._bounds(f)
         g: ca.MX = ca.MX(ca.DM(q))
         if not f.form.has_clfs:  # min |u - u_ref|^2
-            g = -2.0 * p.input_weight * reference_velocity(args[0], args[1], args[2],
-                                                           self.robots, p)
+            g = -2.0 * p.input_weight * reference_velocity(self.steered(args), args[1],
+                                                           args[2], self.robots, p)
         a_mx, lba_mx, uba_mx = f.data(*args)
         z = f.conic(h=f.hessian, g=g, a=a_mx, lba=lba_mx, uba=uba_mx,
                     lbx=ca.DM(lbx), ubx=ca.DM(ubx))["x"]
@@ -877,7 +998,7 @@ class QpBuilder:
         u = z[f.z.velocities]
         peak_speed2 = ca.mmax(ca.sum1(ca.reshape(u, 2, self.robots) ** 2))
         slack = {name: z[col] for name, col in f.z.slack.items()}
-        delta2 = slack.get("delta2", ca.MX(p.max_barrier_rate))  # else the fixed rate
+        delta2 = slack.get("delta2", ca.MX(p.barrier_rate))  # else the fixed rate
         if "delta1" not in slack:  # the fallback: no CLF, no certificate
             return Answer(u, ca.MX(math.nan), delta2, violation, peak_speed2, ca.MX(math.inf))
         return Answer(u, slack["delta1"], delta2, violation, peak_speed2, slack["delta1"])
@@ -915,6 +1036,8 @@ class QpInputs:
         self.box, self.halfplanes, self.ellipses = (views["box"], views["halfplanes"],
                                                     views["ellipses"])
         self.pair_select = views.get("pair_select")
+        self.lead = views.get("lead")
+        self.previous = views.get("previous")
         self.box[:] = NO_BOX
         fill_slots(self.halfplanes, None, 3, INACTIVE_HALFPLANE)
         fill_slots(self.ellipses, None, 6, INACTIVE_ELLIPSE)
@@ -1006,14 +1129,28 @@ class FormationQp:
     def solve(self, positions: np.ndarray, waypoint: Sequence[float], offsets: np.ndarray,
               free_box: Sequence[float] | None = None,
               halfplanes: Sequence[Sequence[float]] | None = None,
-              ellipses: Sequence[Sequence[float]] | None = None) -> QpResult:
+              ellipses: Sequence[Sequence[float]] | None = None,
+              lead: np.ndarray | None = None,
+              previous: np.ndarray | None = None) -> QpResult:
         """One control step.  positions, offsets: (r, 2); waypoint: (x, y); free_box:
         (xmin, ymin, xmax, ymax) for robot centres or None; halfplanes: up to params.halfplanes
-        rows (nx, ny, b); ellipses: up to params.ellipses rows (ex, ey, p11, p12, p22, side).
+        rows (nx, ny, b); ellipses: up to params.ellipses rows (ex, ey, p11, p12, p22, side);
+        lead: (r, 2), with a velocity lag the lead points x + tau v the CLFs steer (None: the
+        positions); previous: (r, 2), with max_accel the last command (None: at rest).
         Never raises; when neither the QP nor its fallback can be solved, u = 0 (ok False)."""
         self.calls += 1
         try:
             problem = self._load(positions, waypoint, offsets, free_box, halfplanes, ellipses)
+            if problem is None and self._inputs.lead is not None:
+                self._inputs.lead[:] = np.asarray(positions if lead is None else lead,
+                                                  dtype=float).reshape(-1)
+                if not np.isfinite(self._inputs.lead).all():
+                    problem = "non-finite input"
+            if problem is None and self._inputs.previous is not None:
+                self._inputs.previous[:] = 0.0 if previous is None else \
+                    np.asarray(previous, dtype=float).reshape(-1)
+                if not np.isfinite(self._inputs.previous).all():
+                    problem = "non-finite input"
             if problem is not None:
                 return self._fail(problem, math.nan)
             for stage in self._stages:  # split: delta1 <= 0 first, then delta1 free
@@ -1333,6 +1470,55 @@ def admissible(choices: tuple[Choice, ...], ref: int, entered: Valuation | None,
     return sorted(set(found))
 
 
+Expr = tuple[Any, ...]
+"""A clause body as nested tuples (written by `codegen.render.expression`): ("const", b),
+("region", name), ("formation", name), ("input", name), ("eq", input, value), ("not", e),
+("and" | "or" | "implies" | "iff", a, b), ("next", e)."""
+
+
+@dataclass(frozen=True)
+class Assumption:
+    """One assumption of the mission, to say which one inputs break: an `assume` (or an
+    input's declared initial value, as an "init" one) with the place it is written."""
+
+    kind: str
+    """"init" (checked on the initial inputs) or "safety" (on every new input values)."""
+    text: str
+    where: str
+    """FILE:LINE:COLUMN of the clause in the .swarm file."""
+    body: Expr
+
+    @classmethod
+    def of(cls, row: Sequence[Any]) -> Self:
+        """From a row `(kind, text, where, body)` of a module's `ASSUMPTIONS`."""
+        kind, text, where, body = row
+        return cls(kind, text, where, body)
+
+
+def holds(expr: Expr, regions: Mapping[str, frozenset[Cell]], state: State,
+          now: Mapping[str, object], new: Mapping[str, object] | None) -> bool:
+    """Truth of an assumption's body in abstract state `state` with the inputs `now`, `next`
+    reading the inputs `new` (an assumption's `next` applies to inputs only)."""
+    op = expr[0]
+    if op == "const":
+        return bool(expr[1])
+    if op == "region":
+        return state[0] in regions.get(expr[1], frozenset())
+    if op == "formation":
+        return bool(state[1] == expr[1])
+    if op == "input":
+        return bool(now[expr[1]])
+    if op == "eq":
+        return bool(now[expr[1]] == expr[2])
+    if op == "not":
+        return not holds(expr[1], regions, state, now, new)
+    if op == "next":
+        return holds(expr[1], regions, state, now if new is None else new, None)
+    a = holds(expr[1], regions, state, now, new)
+    b = holds(expr[2], regions, state, now, new)
+    return {"and": a and b, "or": a or b, "implies": (not a) or b, "iff": a == b}[op]
+
+
 @dataclass(frozen=True)
 class Program:
     """Everything the controller needs, as plain literals.
@@ -1361,13 +1547,19 @@ class Program:
     start_formation: int
     qp: Mapping[str, Any]
     """Keyword arguments of `QpParams`."""
+    assumptions: tuple[Assumption, ...] = ()
+    """The assumptions, to name the one that inputs break (none: "an assumption")."""
+    regions: Mapping[str, frozenset[Cell]] = field(default_factory=dict)
+    """Region name -> its cells (what the assumptions' region atoms read)."""
 
     @classmethod
     def from_mission(cls, mission: Mapping[str, Any], *, outputs: tuple[tuple[int, int, int], ...],
                      moves: tuple[int, ...], choices: tuple[Choice, ...],
-                     starts: tuple[tuple[int, int, int], ...]) -> Self:
-        """The program of a generated module: its `MISSION` dict (the controller contract's)
-        and the strategy tables, which number formations and inputs in MISSION's order."""
+                     starts: tuple[tuple[int, int, int], ...],
+                     assumptions: Sequence[Sequence[Any]] = ()) -> Self:
+        """The program of a generated module: its `MISSION` dict (the controller contract's),
+        the strategy tables, which number formations and inputs in MISSION's order, and its
+        `ASSUMPTIONS` rows."""
         columns, rows, cell_size = mission["grid"]
         formations, inputs, start = mission["formations"], mission["inputs"], mission["start"]
         obstacles = frozenset(_cells(mission["regions"][OBSTACLE_REGION]))
@@ -1378,7 +1570,10 @@ class Program:
                    input_names=tuple(inputs), input_domains=tuple(map(tuple, inputs.values())),
                    outputs=outputs, moves=moves, choices=choices, starts=starts,
                    start_cells=_cells(start["cells"]),
-                   start_formation=names.index(start["formation"]), qp=mission["params"])
+                   start_formation=names.index(start["formation"]), qp=mission["params"],
+                   assumptions=tuple(Assumption.of(row) for row in assumptions),
+                   regions={name: frozenset(_cells(cells))
+                            for name, cells in mission["regions"].items()})
 
     def offsets(self, formation: str) -> np.ndarray:
         return np.asarray(self.formation_offsets[self.formation_names.index(formation)],
@@ -1417,6 +1612,17 @@ class Program:
             ref = self.moves[node]
         return admissible(self.choices, ref, None if node is None else entered,
                           self.input_domains)
+
+    def broken(self, state: State, entered: Valuation | None, valuation: Valuation) -> str:
+        """Which assumption the new inputs `valuation` break in `state` (entered with
+        `entered`; None: they are the initial inputs), quoted with where it is written."""
+        new = self.values(valuation)
+        kind, now, nxt = ("init", new, None) if entered is None else \
+            ("safety", self.values(entered), new)
+        for a in self.assumptions:
+            if a.kind == kind and not holds(a.body, self.regions, state, now, nxt):
+                return f"the assumption '{a.text}' ({a.where})"
+        return "an assumption"
 
     def values(self, valuation: Valuation) -> dict[str, object]:
         """Input name -> value."""
@@ -1598,6 +1804,11 @@ class Refinement:
         self.offsets = np.zeros((params.robots, 2))
         self.assignment: tuple[int, ...] = tuple(range(params.robots))
         """Robot i -> the slot of the target formation it is steered to."""
+        self.velocity = np.zeros((params.robots, 2))
+        """The robots' velocities as the declared lag model predicts them from the commands
+        (one command per control_period)."""
+        self.last_command = np.zeros((params.robots, 2))
+        """The last command (max_accel bounds the next one's change)."""
         self._boxes: dict[Edge, Box] = {}
 
     @property
@@ -1624,6 +1835,8 @@ class Refinement:
         to its slots (None: robot i in slot i)."""
         self.box = box
         self.assignment = tuple(range(self.params.robots))
+        self.velocity = np.zeros((self.params.robots, 2))
+        self.last_command = np.zeros((self.params.robots, 2))
         self.steer(state, box, x)
 
     def begin(self, state: State, target: State, x: np.ndarray) -> None:
@@ -1655,7 +1868,15 @@ class Refinement:
         one, then solve the QP (or its fallback)."""
         if self.next_box != self.box and inside(x, self.next_box):
             self.box = self.next_box
-        return self.qp.solve(x, self.waypoint, self.offsets, self.box)
+        p = self.params
+        if p.velocity_lag <= 0 and p.max_accel is None:
+            return self.qp.solve(x, self.waypoint, self.offsets, self.box)
+        result = self.qp.solve(x, self.waypoint, self.offsets, self.box,
+                               lead=x + p.velocity_lag * self.velocity, previous=self.last_command)
+        self.last_command = result.u
+        # the lag model over one period, as the robots will follow this command
+        self.velocity += p.lag_gain * (result.u - self.velocity)
+        return result
 
 
 class SwarmController:
@@ -1776,7 +1997,8 @@ class SwarmController:
         self._node = None
         node = self.program.initial_node(cell, valuation)
         if node is None:
-            self._violation(f"initial inputs {dict(inputs)!r} break an assumption")
+            broken = self.program.broken(start, None, valuation)
+            self._violation(f"initial inputs {dict(inputs)!r} break {broken}")
             return
         self._node, self._entered = node, valuation
 
@@ -1827,7 +2049,9 @@ class SwarmController:
             node = self.program.next_node(self._node, self._entered, valuation)
         if node is None or node == NOT_ADMISSIBLE:
             shown = self.program.values(valuation)
-            self._violation(f"inputs {shown!r} break an assumption in state {self.state}")
+            broken = self.program.broken(self.state, self._entered if self._node is not None
+                                         else None, valuation)
+            self._violation(f"inputs {shown!r} break {broken} in state {self.state}")
             return
         self.stats["abstract_steps"] += 1
         self._node, self._entered = node, valuation
@@ -1865,7 +2089,7 @@ class SwarmController:
 # --- this mission ---------------------------------------------------------------------------
 
 PROGRAM = Program.from_mission(MISSION, outputs=OUTPUTS, moves=MOVES, choices=CHOICES,
-                               starts=STARTS)
+                               starts=STARTS, assumptions=ASSUMPTIONS)
 
 
 class Controller(SwarmController):
