@@ -270,7 +270,8 @@ class MoveChecker:
 
     def simulate(self, x0: np.ndarray, a: State, b: State, old: Box | None,
                   new: Box | None) -> Trace:
-        """Run the move with the controller's code: x, v one declared plant step (`Plant`) at a time until it arrives."""
+        """Run the move with the controller's code, one step of the declared plant (`Plant`)
+        at a time, until it arrives."""
         self.runs += 1
         ref = self.refinement
         ref.start(a, old)
@@ -316,7 +317,7 @@ class Plant:
     lag: float
 
     @classmethod
-    def declared(cls, params: QpParams) -> "Plant":
+    def declared(cls, params: QpParams) -> Plant:
         # without a lag the check keeps its own step (DT) unless the controller is slower
         step = params.control_period if params.velocity_lag > 0 \
             else max(DT, params.control_period)
