@@ -8,8 +8,13 @@ from collections.abc import Callable
 from contextlib import AbstractContextManager, nullcontext
 from pathlib import Path
 
-from swarmspec import locations, pipeline
-from swarmspec.cli.campaign import add_perturb_option, disturbance
+from swarmspec import files, locations, pipeline, record
+from swarmspec.cli.campaign import (
+    add_perturb_option,
+    add_plant_options,
+    disturbance,
+    plant_spec,
+)
 from swarmspec.cli.common import (
     EXIT_CANNOT_RUN,
     SEED,
@@ -28,6 +33,8 @@ from swarmspec.cli.output import Output, envelope
 from swarmspec.mission import Mission
 from swarmspec.monitor import exit_code, render_table
 from swarmspec.simulation.disturbance import Disturbance
+from swarmspec.simulation.plants import PlantError, PlantSpec
+from swarmspec.simulation.scenario import ScenarioEnvironment
 from swarmspec.simulation.simulate import (
     Environment,
     RandomEnvironment,
@@ -42,6 +49,8 @@ examples:
   swarmspec simulate specs/paper_case.swarm --inputs scenario.json --gif
   swarmspec simulate specs/warehouse.swarm --random --seed 3 --duration 120
   swarmspec simulate specs/paper_case.swarm --seed 7 --perturb noise=0.01 --perturb rate=50
+  swarmspec simulate specs/paper_case.swarm --plant lag --lag 0.2
+  swarmspec simulate specs/paper_case.swarm --plant crazyflie --duration 20
 exit status: 0 the run satisfies the mission, 1 it does not (or errors), 2 cannot run
 """
 
@@ -61,6 +70,7 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
                    help="seed of the random environment and of the --perturb noise "
                         f"({SEED.range_text()})")
     add_perturb_option(p, grid=False)
+    add_plant_options(p)
     p.add_argument("--out", metavar="DIR",
                    help="run directory (default: runs/<mission> in the user's swarmspec "
                         "folder, ~/.cache/swarmspec)")
@@ -106,6 +116,17 @@ def environment(scenario: str | Path | None, seed: int, mission: Mission,
         return output.cannot_run(str(exc))
 
 
+REPORT = "report.json"
+"""The monitor's report `pipeline.simulate` writes beside the run's files."""
+
+
+def late_events(env: Environment, duration: float) -> None:
+    """Warn of each scenario event after the run's end, naming its line: it never applies."""
+    if isinstance(env, ScenarioEnvironment):
+        for warning in env.late(duration):
+            print(warning, file=sys.stderr)
+
+
 def default_out(mission: Mission) -> Path:
     return locations.runs_dir() / mission.name
 
@@ -113,17 +134,26 @@ def default_out(mission: Mission) -> Path:
 def simulate_and_report(mission: Mission, strategy: Strategy, env: Environment, out: Path, *,
                         duration: float, dt: float, plot: bool, gif: bool,
                         output: Output | None = None,
-                        perturbation: Disturbance | None = None) -> int:
+                        perturbation: Disturbance | None = None,
+                        plant: PlantSpec | None = None) -> int:
     """Simulate, print the monitor's table (or, as JSON, the run's summary); the monitor's
     exit code."""
     try:
         with progress(duration) as bar:
             sim = pipeline.simulate(mission, strategy, env, out, duration=duration, dt=dt,
-                                    progress=bar, plot=plot, gif=gif, disturbance=perturbation)
-    except OSError as exc:  # a full disk: each file is whole, old or new (swarmspec.files)
-        message = (f"cannot write {exc.filename or out}: {exc.strerror or exc}; the run is "
-                   f"not complete in {out} (each file in it is whole: the new one or the one "
-                   "that was there); free some space or choose another --out")
+                                    progress=bar, plot=plot, gif=gif, disturbance=perturbation,
+                                    plant=plant)
+        # the folder holds this run alone: figures an earlier run drew, and this one did
+        # not, would sit beside the new data as if they showed it
+        files.keep_only(out, [*(out / name for name in record.FILES), out / REPORT,
+                              *sim.figures])
+    except (PlantError, OSError) as exc:
+        # a plant that failed to start or stopped mid-run (the Crazyflie model), or a full
+        # disk: each file is whole, old or new (swarmspec.files)
+        message = str(exc) if isinstance(exc, PlantError) else (
+            f"cannot write {exc.filename or out}: {exc.strerror or exc}; the run is "
+            f"not complete in {out} (each file in it is whole: the new one or the one "
+            "that was there); free some space or choose another --out")
         if output is None:
             error(message)
             return EXIT_CANNOT_RUN
@@ -165,12 +195,14 @@ def run(args: argparse.Namespace, output: Output) -> int:
     env = environment(args.inputs, args.seed, checked.mission, output)
     if isinstance(env, int):
         return env
-    problem = simulation_problem(args.duration, args.dt, checked.mission)
+    problem = simulation_problem(args.duration, args.dt, checked.mission) \
+        or plant_spec(args).problem(args.dt, checked.mission)
     if problem is not None:
         return output.cannot_run(problem)
     perturbation = disturbance(args.perturb, args.seed, args.dt)
     if isinstance(perturbation, int):
         return perturbation
+    late_events(env, args.duration)
     result = synthesized(checked, args.file, "nothing was simulated")
     if isinstance(result, int):
         return result
@@ -178,4 +210,5 @@ def run(args: argparse.Namespace, output: Output) -> int:
     out = Path(args.out) if args.out else default_out(checked.mission)
     return simulate_and_report(checked.mission, result.strategy, env, out,
                                duration=args.duration, dt=args.dt, plot=args.plot, gif=args.gif,
-                               output=output, perturbation=perturbation)
+                               output=output, perturbation=perturbation,
+                               plant=plant_spec(args))

@@ -1,4 +1,5 @@
-"""What simulation and campaigns call on a generated controller module, as protocols.
+"""What simulation and campaigns call on a generated controller module, and on a plant, as
+protocols.
 
 The module's contract is the design document controller-api.md (docs/controller.md, "The
 API"); the module imports nothing of swarmspec (it pastes `swarmspec.controller` verbatim),
@@ -17,6 +18,7 @@ import numpy as np
 
 from swarmspec.controller.program import Cell, State
 from swarmspec.formula import Value
+from swarmspec.record import PlantInfo
 
 Inputs = dict[str, Value]
 """Input name -> value."""
@@ -90,3 +92,25 @@ class ControllerModule(Protocol):
 
     def qp_mode(self, result: object) -> int:
         """The code of the step that gave `result` (a `QpMode`, an int)."""
+
+
+class PlantError(Exception):
+    """A plant that cannot fly a run (the message says what is wrong and how to fix it)."""
+
+
+class Plant(Protocol):
+    """The robots of one run (`plants.py`): built by `plants.PlantSpec.build`, closed after it."""
+
+    @property
+    def info(self) -> PlantInfo:
+        """Name, parameters and speed envelope, as the run record keeps them."""
+
+    def start(self, positions: np.ndarray) -> np.ndarray:
+        """Put the robots at rest at `positions` (robots, 2); where they are."""
+
+    def move(self, positions: np.ndarray, command: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Fly `command` (robots, 2), held for one step, from `positions` (where the plant
+        last said the robots are): the positions a step on, and the robots' velocity as the
+        step began (its right limit: for a plant that takes a command at once, the command)."""
+
+    def close(self) -> None: ...

@@ -1,9 +1,11 @@
 """Closed-loop simulation of a generated controller module.
 
 The simulator drives the same artefact a user deploys: it imports the
-compiled module, integrates single integrators x += dt * u, and feeds the
+compiled module, flies its commands on a plant (`plants.py`: single integrators
+x += dt * u by default, a velocity lag, or a Crazyflie model), and feeds the
 inputs from an environment that respects the mission's assumptions (a seeded
-random one, or a scenario file). It records a `record.Run`.
+random one, or a scenario file). It records a `record.Run`, with the commanded
+velocities and the ones the robots really had.
 """
 
 from __future__ import annotations
@@ -24,6 +26,8 @@ from swarmspec.mission import Mission
 from swarmspec.record import Letter, Run
 from swarmspec.simulation.contract import ControllerModule, Inputs
 from swarmspec.simulation.disturbance import Disturbance
+from swarmspec.simulation.disturbance import Plant as Actuators
+from swarmspec.simulation.plants import IDEAL, IdealPlant, Plant, PlantSpec
 from swarmspec.simulation.scenario import ScenarioEnvironment as ScenarioEnvironment
 from swarmspec.simulation.scenario import ScenarioError as ScenarioError
 from swarmspec.simulation.scenario import load_scenario as load_scenario
@@ -86,19 +90,51 @@ def propositions(mission: Mission, cell: tuple[int, int], formation: str,
     return tuple(sorted(props))
 
 
+@dataclass(frozen=True)
+class _Actuated:
+    """A plant behind the disturbance's actuators: the controller's commands reach it with
+    their gain and offset noise, actuator lag and top speed (`disturbance.Plant.move`)."""
+
+    body: Plant
+    actuators: Actuators
+    dt: float
+
+    def move(self, positions: np.ndarray, command: np.ndarray
+             ) -> tuple[np.ndarray, np.ndarray]:
+        moved = self.actuators.move(positions, command)  # x + dt v, v the actuators' velocity
+        executed = (moved - positions) / self.dt
+        if isinstance(self.body, IdealPlant):
+            return moved, executed  # the disturbed ideal loop, bit for bit
+        return self.body.move(positions, executed)
+
+
 def simulate(module: ControllerModule, mission: Mission, environment: Environment, *,
              duration: float, dt: float,
              progress: Callable[[float], None] | None = None,
-             disturbance: Disturbance | None = None) -> Run:
-    """Run the closed loop for `duration` seconds of simulated time (under `disturbance`:
-    the controller then sees and drives the robots through a `disturbance.Plant`)."""
+             disturbance: Disturbance | None = None, plant: PlantSpec = IDEAL) -> Run:
+    """Run the closed loop for `duration` seconds of simulated time on `plant` (under
+    `disturbance`: the controller then sees and drives the robots through a
+    `disturbance.Plant`); a `plants.PlantError` if the plant cannot fly it."""
+    body = plant.build(mission, dt)
+    try:
+        return _closed_loop(module, mission, environment, body, duration=duration, dt=dt,
+                            progress=progress, disturbance=disturbance)
+    finally:
+        body.close()
+
+
+def _closed_loop(module: ControllerModule, mission: Mission, environment: Environment,
+                 body: Plant, *, duration: float, dt: float,
+                 progress: Callable[[float], None] | None,
+                 disturbance: Disturbance | None) -> Run:
     ctl = module.Controller(on_assumption_violation="hold")
-    plant = None
+    move = body.move
     if disturbance is not None and not disturbance.is_nominal:
-        plant = disturbance.plant(ctl, dt, mission.params.max_speed)
-        ctl = plant.controller
+        actuators = disturbance.plant(ctl, dt, mission.params.max_speed)
+        ctl = actuators.controller
+        move = _Actuated(body, actuators, dt).move
     program = module.PROGRAM
-    x = ctl.start_positions()
+    x = body.start(ctl.start_positions())
     start_cell = program.start_cells[0]
     allowed = [v for c, r, v, _ in program.initial if (c, r) == start_cell]
     # With no admissible start (the initial assumptions contradict each other) every choice
@@ -112,6 +148,7 @@ def simulate(module: ControllerModule, mission: Mission, environment: Environmen
     times = np.arange(steps) * dt
     positions = np.empty((steps, r, 2))
     velocities = np.empty((steps, r, 2))
+    actual = np.empty((steps, r, 2))
     target_cells = np.empty((steps, 2), dtype=np.int64)
     target_formations = np.empty(steps, dtype=np.int64)
     valuation_index = np.empty(steps, dtype=np.int64)
@@ -142,7 +179,7 @@ def simulate(module: ControllerModule, mission: Mission, environment: Environmen
         target_formations[k] = formation_index[ctl.target[1]]
         valuation_index[k] = valuation_of[tuple(inputs[n] for n in program.input_names)]
         qp_modes[k] = module.qp_mode(ctl.last_qp)
-        x = x + dt * u if plant is None else plant.move(x, u)
+        x, actual[k] = move(x, u)
         if progress is not None and k % 100 == 0:
             progress(t)
     word = tuple(letters.make(k, *step, reached)
@@ -154,7 +191,8 @@ def simulate(module: ControllerModule, mission: Mission, environment: Environmen
         positions=positions, velocities=velocities, target_cells=target_cells,
         target_formations=target_formations, valuation_index=valuation_index, word=word,
         qp_solves=ctl.stats["qp_solves"], qp_failures=ctl.stats["qp_failures"],
-        assumption_violations=ctl.stats["assumption_violations"], qp_modes=qp_modes)
+        assumption_violations=ctl.stats["assumption_violations"], qp_modes=qp_modes,
+        actual_velocities=actual, plant=body.info)
 
 
 class _Letters:
