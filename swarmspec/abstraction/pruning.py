@@ -16,6 +16,7 @@ from dataclasses import dataclass
 from swarmspec.abstraction.dfts import Dfts
 from swarmspec.abstraction.explain import why_missing, why_missing_edge
 from swarmspec.abstraction.feasibility import Abstraction, Failure, FailureReason
+from swarmspec.abstraction.moves import worst_starts
 from swarmspec.abstraction.timing import model_cause, needed
 from swarmspec.controller.program import Edge, State
 from swarmspec.limits import MAX_SEARCHED_SETTLE_TIME
@@ -124,20 +125,29 @@ def kinds(mission: Mission, abstraction: Abstraction, edges: Iterable[Edge]
     return tuple(out)
 
 
+def _up(x: float, decimals: int) -> str:
+    """x rounded up to `decimals` decimals: a value written as printed still suffices."""
+    scale = 10.0 ** decimals
+    return f"{math.ceil(x * scale - 1e-9) / scale:g}"
+
+
 def _slow(mission: Mission, edge: Edge, failure: Failure, count: str) -> tuple[str, str]:
     p = mission.params
     a, b = edge
     took = failure.outcome.arrived
     start = failure.origin
-    settle = needed(mission, a, b, start, "settle_time") if start else None
-    speed = needed(mission, a, b, start, "max_speed") if start else None
+    # the start that failed first, then the stage's other worst starts: a value that lets
+    # the move arrive from all of them is one the stage keeps the move with
+    starts = [start, *(s for s in worst_starts(mission, a, b) if s != start)] if start else []
+    settle = needed(mission, a, b, starts, "settle_time") if start else None
+    speed = needed(mission, a, b, starts, "max_speed") if start else None
     what = (f"a {failure.outcome.distance:.2f} m move at {p.max_speed:g} m/s"
             if a[1] == b[1] else _kind(edge))
     timing = "does not arrive in time" if took is None else f"takes {took:.2f} s"
     where = f"at {a[0]}" if a[0] == b[0] else f"{a[0]} -> {b[0]}"
     message = (f"{count}: too slow, {what} ({where}, from {failure.start}) "
                f"{timing}")
-    cause = model_cause(mission, a, b, start) if start else None
+    cause = model_cause(mission, a, b, starts) if start else None
     if cause is not None:
         message += f"; the robot model is the cause: with {cause} it is too slow, " \
                    "ideal robots arrive in time"
@@ -145,13 +155,13 @@ def _slow(mission: Mission, edge: Edge, failure: Failure, count: str) -> tuple[s
         tried = max(MAX_SEARCHED_SETTLE_TIME, p.settle_time)
         message += f"; even settle_time {tried:g} s, the longest tried, is not enough"
     elif settle is not None:
-        message += f"; it needs settle_time >= {settle:.2f} s, the mission sets " \
+        message += f"; it needs settle_time >= {_up(settle, 2)} s, the mission sets " \
                    f"{p.settle_time:g} s"
     fixes = []
     if settle is not None and settle != math.inf:
-        fixes.append(f"set settle_time >= {settle:.2f}")
+        fixes.append(f"set settle_time >= {_up(settle, 2)}")
     if speed is not None:
-        fixes.append(f"max_speed >= {speed:.3g}")
+        fixes.append(f"max_speed >= {_up(speed, 2 - math.floor(math.log10(speed)))}")
     if fixes:
         fix = " or ".join(fixes)
     elif settle == math.inf:

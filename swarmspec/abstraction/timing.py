@@ -58,45 +58,55 @@ def one_cell_move(params: QpParams, cell_size: float) -> float:
     return cell_size + params.goal_tolerance
 
 
-def _arrives(mission: Mission, a: State, b: State, start: Start, **change: Any) -> bool:
-    """Does a -> b, from `start` inside its own box, arrive within settle_time with the
-    parameters changed as given?"""
+def _arrives(mission: Mission, a: State, b: State, starts: list[Start], **change: Any) -> bool:
+    """Does a -> b, from every start in `starts` that lies inside its own box, arrive within
+    settle_time with the parameters changed as given? A start that fails moves to the front
+    of `starts`, so the next question asks it first."""
     from swarmspec.abstraction.moves import MoveChecker
 
     changed = replace(mission, params=replace(mission.params, **change))
     checker = MoveChecker(changed)
-    outcome = checker.outcome(a, b, start, None)
-    return outcome is not None and outcome.ok(checker.limit)
+    for k, start in enumerate(starts):
+        outcome = checker.outcome(a, b, start, None)
+        if outcome is not None and not outcome.ok(checker.limit):
+            starts.insert(0, starts.pop(k))
+            return False
+    return True
 
 
 IDEAL_MODEL = {"velocity_lag": 0.0, "max_accel": None, "control_period": 0.01}
 """The robot model of the paper (a single integrator that takes its command at once)."""
 
 
-def model_cause(mission: Mission, a: State, b: State, start: Start) -> str | None:
+def model_cause(mission: Mission, a: State, b: State, starts: list[Start]) -> str | None:
     """When the declared robot model is what makes a -> b too slow (the ideal robots of
-    the paper arrive in time from `start`), the model's keys in words, e.g.
+    the paper arrive in time from every start), the model's keys in words, e.g.
     "velocity_lag 0.2 s"; else None."""
     p = mission.params
     declared = [(key, getattr(p, key)) for key, ideal in IDEAL_MODEL.items()
                 if getattr(p, key) != ideal and not (key == "control_period"
                                                      and p.control_period <= 0.02)]
-    if not declared or not _arrives(mission, a, b, start, **dict(IDEAL_MODEL)):
+    if not declared or not _arrives(mission, a, b, starts, **dict(IDEAL_MODEL)):
         return None
     units = {"velocity_lag": "s", "control_period": "s", "max_accel": "m/s^2"}
     return " and ".join(f"{key} {value:g} {units[key]}" for key, value in declared)
 
 
-def needed(mission: Mission, a: State, b: State, start: Start, key: str) -> float | None:
+def needed(mission: Mission, a: State, b: State, starts: list[Start], key: str
+           ) -> float | None:
     """The smallest settle_time (key "settle_time") or max_speed ("max_speed") with which the
-    move a -> b arrives in time from `start`, by bisection between the mission's value and
-    one at which the certificate holds all the way, capped at the parameter's maximum (and
-    a settle_time at MAX_SEARCHED_SETTLE_TIME); None if even that is not enough, inf if not
-    even the searched settle_time is."""
+    move a -> b arrives in time from every one of `starts` (the stage's worst starts: so the
+    value found is one the stage accepts the move with, not only from the start that failed
+    first), by bisection between the mission's value and one at which the certificate holds
+    all the way, capped at the parameter's maximum (and a settle_time at
+    MAX_SEARCHED_SETTLE_TIME); None if even that is not enough, inf if not even the searched
+    settle_time is."""
     p = mission.params
-    distance = float(np.linalg.norm(np.asarray(start.offset)
-                                    + np.subtract(mission.grid.center(a[0]),
-                                                  mission.grid.center(b[0]))))
+    starts = list(starts)
+    distance = max(float(np.linalg.norm(np.asarray(start.offset)
+                                        + np.subtract(mission.grid.center(a[0]),
+                                                      mission.grid.center(b[0]))))
+                   for start in starts)
     low = float(getattr(p, key))
     maximum = param_specs()[key].maximum
     if key == "settle_time":
@@ -112,12 +122,12 @@ def needed(mission: Mission, a: State, b: State, start: Start, key: str) -> floa
     if maximum is not None and high > maximum:
         high, capped = maximum, True  # a value the language refuses is no fix; nor is one
         # the search does not simulate
-    if high <= low or not _arrives(mission, a, b, start, **{key: high}):
+    if high <= low or not _arrives(mission, a, b, starts, **{key: high}):
         # a failure at the search's own cap is "longer than searched", not "never"
         return math.inf if capped and key == "settle_time" else None
     for _ in range(BISECTIONS):
         mid = 0.5 * (low + high)
-        if _arrives(mission, a, b, start, **{key: mid}):
+        if _arrives(mission, a, b, starts, **{key: mid}):
             high = mid
         else:
             low = mid
