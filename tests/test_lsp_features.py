@@ -1,12 +1,14 @@
 """The language server's feature modules on their own (tests/test_lsp.py drives the server):
 positions in UTF-16, formatting edits, quick fixes on every golden, the name index on every
-shipped mission, completion contexts, and cancelling the save-time checks."""
+shipped mission, completion contexts, and the save-time checks (cancelled, run a few at a
+time)."""
 
 from __future__ import annotations
 
 import asyncio
 import random
 import time
+from multiprocessing.process import BaseProcess
 from pathlib import Path
 
 import pytest
@@ -190,6 +192,12 @@ def big_mission(n: int) -> str:
                       "guarantee always eventually home", ""])
 
 
+def started(checks: SaveChecks, uri: str) -> BaseProcess | None:
+    """The process of the document's check, once it has started."""
+    job = checks.running.get(uri)
+    return None if job is None or job.process is None or job.process.pid is None else job.process
+
+
 @pytest.mark.slow  # the language server's features on every spec
 def test_save_checks_find_what_check_finds_and_can_be_cancelled() -> None:
     async def scenario() -> None:
@@ -201,16 +209,41 @@ def test_save_checks_find_what_check_finds_and_can_be_cancelled() -> None:
             assert [d.code for d in outcome.verdict] == ["unrealizable"]
             # A million cells: the check takes ~20 s here, and never under a few seconds.
             task = asyncio.ensure_future(checks.run("u", "big.swarm", big_mission(1000)))
-            while "u" not in checks.running or checks.running["u"].process.pid is None:
+            while (process := started(checks, "u")) is None:
                 await asyncio.sleep(0.05)
-            process = checks.running["u"].process
             await asyncio.sleep(0.5)
             assert process.is_alive()  # at work
             t0 = time.perf_counter()
             checks.cancel("u")
             assert await task is None  # cancelled: no outcome to publish
-            assert time.perf_counter() - t0 < 5.0 and not process.is_alive()
+            while process.is_alive() and time.perf_counter() - t0 < 5.0:
+                await asyncio.sleep(0.05)
+            assert not process.is_alive()
         finally:
-            checks.cancel_all()
+            checks.close()
 
     asyncio.run(scenario())
+
+
+@pytest.mark.slow  # three save-time checks, one after the other
+def test_save_checks_run_a_few_at_a_time_the_document_asked_last_first() -> None:
+    text = (ROOT / "specs" / "warehouse.swarm").read_text("utf-8")
+
+    async def scenario() -> list[tuple[str, bool]]:
+        checks, ended = SaveChecks(limit=1), []
+
+        async def check(uri: str) -> None:
+            outcome = await checks.run(uri, "warehouse.swarm", text)
+            ended.append((uri, outcome is not None))
+            assert len(checks.running) <= 1
+
+        try:
+            tasks = [asyncio.ensure_future(check(uri)) for uri in "abc"]
+            await asyncio.sleep(0)  # a runs, b and c wait
+            tasks.append(asyncio.ensure_future(check("b")))  # b again: the first b is dropped
+            await asyncio.wait_for(asyncio.gather(*tasks), 120)
+            return ended
+        finally:
+            checks.close()
+
+    assert asyncio.run(scenario()) == [("b", False), ("a", True), ("b", True), ("c", True)]

@@ -1,5 +1,7 @@
 """`swarmspec lsp` answers every request: bad frames, parameters that do not fit, positions
-out of range, the lifecycle (docs/robustness.md).
+out of range, the lifecycle; diagnostics as you type never wait for save-time checks, heavy
+requests neither block others nor outlive a cancel, and no check outlives the server
+(docs/robustness.md).
 
 The real server, over pipes, written raw bytes (no LSP client would send these); every read
 has a deadline, so a server that stops answering fails the test instead of blocking it.
@@ -8,18 +10,24 @@ has a deadline, so a server that stops answering fails the test instead of block
 from __future__ import annotations
 
 import json
+import multiprocessing
 import os
 import select
+import signal
 import subprocess
 import sys
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
+from multiprocessing.connection import Connection
 from pathlib import Path
 from typing import Any
 
+import psutil  # type: ignore[import-untyped]  # no stubs; distributed depends on it
 import pytest
+from test_lsp_features import big_mission
 
-from swarmspec.limits import MAX_LSP_MESSAGE_BYTES
+from swarmspec.limits import MAX_LSP_MESSAGE_BYTES, MAX_LSP_SAVE_CHECKS
+from swarmspec.lsp import lifeline
 from swarmspec.lsp.framing import BadFrame, Body, Framer
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -50,8 +58,23 @@ def at(line: Any, character: Any) -> Message:
     return {"textDocument": {"uri": URI}, "position": {"line": line, "character": character}}
 
 
-def hover(msg_id: int | str, line: Any = 0, character: Any = 0) -> Message:
-    return request(msg_id, "textDocument/hover", at(line, character))
+def hover(msg_id: int | str, line: Any = 0, character: Any = 0, uri: str = URI) -> Message:
+    return request(msg_id, "textDocument/hover", at(line, character) | {
+        "textDocument": {"uri": uri}})
+
+
+def notification(method: str, params: Any) -> Message:
+    return {"jsonrpc": "2.0", "method": method, "params": params}
+
+
+def did_open(uri: str, text: str) -> Message:
+    return notification("textDocument/didOpen", {"textDocument": {
+        "uri": uri, "languageId": "swarm", "version": 1, "text": text}})
+
+
+def did_change(uri: str, text: str, version: int) -> Message:
+    return notification("textDocument/didChange", {
+        "textDocument": {"uri": uri, "version": version}, "contentChanges": [{"text": text}]})
 
 
 class Server:
@@ -103,6 +126,34 @@ class Server:
         assert found.get("id") == msg_id, found
         return found
 
+    def initialize(self) -> None:
+        self.send(frame(initialize()))
+        assert "capabilities" in self.answer("init", START)["result"]
+        self.send(frame(notification("initialized", {})))
+
+    def diagnostics(self, uri: str, version: int, timeout: float = WAIT) -> float:
+        """Wait for the diagnostics of that version of the document; the seconds waited."""
+        started = time.monotonic()
+        while True:
+            found = self.message(started + timeout)
+            params = found.get("params") or {}
+            if (found.get("method") == "textDocument/publishDiagnostics"
+                    and params.get("uri") == uri and params.get("version") == version):
+                return time.monotonic() - started
+
+    def checks(self) -> list[psutil.Process]:
+        """The save-time checks' processes: the server's grandchildren, as the fork server
+        starts them."""
+        server = psutil.Process(self.process.pid)
+        found = []
+        for process in server.children(recursive=True):
+            try:
+                if process.ppid() != server.pid:
+                    found.append(process)
+            except psutil.NoSuchProcess:  # it ended meanwhile
+                pass
+        return found
+
     def exit_code(self) -> int:
         return self.process.wait(WAIT)
 
@@ -120,12 +171,8 @@ def server() -> Iterator[Server]:
     """One initialised server for the module, the warehouse open in it."""
     started = Server()
     try:
-        started.send(frame(initialize()))
-        assert "capabilities" in started.answer("init", START)["result"]
-        started.send(frame({"jsonrpc": "2.0", "method": "initialized", "params": {}}))
-        started.send(frame({"jsonrpc": "2.0", "method": "textDocument/didOpen", "params": {
-            "textDocument": {"uri": URI, "languageId": "swarm", "version": 1,
-                             "text": WAREHOUSE}}}))
+        started.initialize()
+        started.send(frame(did_open(URI, WAREHOUSE)))
         yield started
     finally:
         started.stop()
@@ -269,6 +316,154 @@ def test_shutdown_then_exit() -> None:
         assert server.exit_code() == 0
     finally:
         server.stop()
+
+
+# --- a busy server: save-time checks, heavy requests, cancelling, orphans -------------------
+
+def until(condition: Callable[[], bool], timeout: float) -> bool:
+    """Poll `condition` every 50 ms until it holds (True) or `timeout` seconds pass."""
+    deadline = time.monotonic() + timeout
+    while not condition():
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(0.05)
+    return True
+
+
+def gone(process: psutil.Process) -> bool:
+    try:
+        return not process.is_running() or bool(process.status() == psutil.STATUS_ZOMBIE)
+    except psutil.NoSuchProcess:
+        return True
+
+
+@pytest.mark.slow  # eight save-time checks on 400 x 400 maps
+def test_diagnostics_as_you_type_do_not_wait_for_save_time_checks(tmp_path: Path) -> None:
+    # The checks shared the front end's thread pool: with 8 large documents open, a small one
+    # got no diagnostics for 109 s.
+    server = Server()
+    try:
+        server.initialize()
+        large = [(tmp_path / f"large{k}.swarm").as_uri() for k in range(8)]
+        server.send(b"".join(frame(did_open(uri, big_mission(400))) for uri in large))
+        for uri in large:
+            server.diagnostics(uri, 1)
+        assert until(lambda: bool(server.checks()), START), "no save-time check started"
+        small = (tmp_path / "small.swarm").as_uri()
+        server.send(frame(did_open(small, WAREHOUSE)))
+        assert server.diagnostics(small, 1) < 5.0
+        server.send(frame(did_change(small, WAREHOUSE.replace("alarm", "alrm", 1), 2)))
+        assert server.diagnostics(small, 2) < 5.0
+        counts = []
+        for _ in range(20):  # while they run, at most so many at once
+            counts.append(len(server.checks()))
+            time.sleep(0.1)
+        assert 1 <= max(counts) <= MAX_LSP_SAVE_CHECKS, counts
+    finally:
+        server.stop()
+
+
+LARGE = big_mission(1000) + "region everything = rect (0,0) .. (999,999)\n"
+LARGE_URI = "file:///large/m.swarm"
+LARGE_LINES = LARGE.split("\n")
+FORMATION = next(i for i, line in enumerate(LARGE_LINES) if line.startswith("start home line"))
+
+
+@pytest.fixture(scope="module")
+def large() -> Iterator[Server]:
+    """A server with a 1000 x 1000 map open (its save-time check cancelled)."""
+    started = Server()
+    try:
+        started.initialize()
+        started.send(frame(did_open(LARGE_URI, LARGE)))
+        started.diagnostics(LARGE_URI, 1, START)
+        started.send(frame(did_change(LARGE_URI, LARGE, 2)))  # the check is not needed
+        started.diagnostics(LARGE_URI, 2)
+        yield started
+    finally:
+        started.stop()
+
+
+@pytest.mark.slow  # a language server process, a 1000 x 1000 map
+def test_a_formation_hover_on_a_large_map_is_bounded_and_holds_up_nothing(
+        large: Server) -> None:
+    # It took 2.5 to 6.5 s on the event loop, and every other request waited for it.
+    column = LARGE_LINES[FORMATION].index("line")
+    started = time.monotonic()
+    large.send(frame(hover("formation", FORMATION, column, LARGE_URI)) + frame(request(
+        "definition", "textDocument/definition", {"textDocument": {"uri": LARGE_URI},
+                                                  "position": {"line": FORMATION,
+                                                               "character": column}})))
+    first, then = large.responses(2)
+    assert (first["id"], then["id"]) == ("definition", "formation")
+    assert first["result"]["range"]["start"]["line"] < FORMATION
+    assert time.monotonic() - started < 5.0
+    assert "fits in 1000000 of 1000000 free cells: (0,0) (1,0) (2,0)" in hover_text(then)
+    assert "and 999988 more" in hover_text(then)
+
+
+@pytest.mark.slow  # a language server process, a 1000 x 1000 map
+def test_a_hover_on_a_whole_map_region_says_it_is_not_listed(large: Server) -> None:
+    line = len(LARGE_LINES) - 2
+    large.send(frame(hover("region", line, LARGE_LINES[line].index("everything"), LARGE_URI)))
+    text = hover_text(large.answer("region"))
+    assert "1000000 cells, 1e+06 m²" in text and "not listed" in text
+
+
+@pytest.mark.slow  # a language server process
+def test_a_cancelled_request_is_answered_as_cancelled(server: Server) -> None:
+    server.send(frame(hover("cancelled", ALARM, ALARM_COLUMN)) + frame(notification(
+        "$/cancelRequest", {"id": "cancelled"})))
+    answer = server.answer("cancelled")
+    assert answer["error"]["code"] == -32800, answer
+    assert_answers(server, "after a cancel")
+
+
+@pytest.mark.slow  # a save-time check on a 1000 x 1000 map (~20 s alone)
+def test_a_check_ends_when_its_server_is_killed(tmp_path: Path) -> None:
+    # After a SIGKILL of the server the check ran to its end, about 30 s.
+    server = Server()
+    survivors: list[psutil.Process] = []
+    try:
+        server.initialize()
+        server.send(frame(did_open((tmp_path / "m.swarm").as_uri(), big_mission(1000))))
+        assert until(lambda: bool(server.checks()), START), "no save-time check started"
+        time.sleep(1.0)  # into the check's work
+        everything = psutil.Process(server.process.pid).children(recursive=True)
+        assert not any(gone(p) for p in server.checks()), "the check ended too soon to tell"
+        server.process.send_signal(signal.SIGKILL)
+        until(lambda: all(gone(p) for p in everything), 5.0)
+        survivors = [p for p in everything if not gone(p)]
+        assert not survivors, [" ".join(p.cmdline())[-80:] for p in survivors]
+    finally:
+        for p in survivors:
+            p.kill()
+        server.stop()
+
+
+def _sleep_on_a_lifeline(life: Connection) -> None:
+    """A child that would sleep for a minute, held by its lifeline only (no PDEATHSIG)."""
+    lifeline.hold(life, kill_with_parent=False)
+    time.sleep(60)
+
+
+@pytest.mark.slow  # a process of its own
+def test_a_child_ends_when_its_lifeline_does() -> None:
+    # The portable half of `lifeline`, on its own: the end of the pipe ends the child.
+    ctx = multiprocessing.get_context("spawn")
+    reader, writer = ctx.Pipe(duplex=False)
+    child = ctx.Process(target=_sleep_on_a_lifeline, args=(reader,), daemon=True)
+    child.start()
+    try:
+        reader.close()
+        child.join(1.0)
+        assert child.is_alive()  # held while the writing end is open
+        writer.close()
+        child.join(WAIT)
+        assert child.exitcode == lifeline.ORPHANED
+    finally:
+        child.kill()
+        child.join()
 
 
 # --- the framer alone ---------------------------------------------------------------------

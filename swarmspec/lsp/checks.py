@@ -1,23 +1,29 @@
 """The checks that need the abstraction or synthesis, as `lint` and `check` run them.
 
 They run on save (and on open), in a process of their own (`schedule.SaveChecks`), so
-that typing never waits for them and a newer save or edit can stop them at once.
+that typing never waits for them, a newer save or edit can stop them at once, and they end
+with the server (`lifeline`).
 """
 
 from __future__ import annotations
 
+import os
 import time
 from dataclasses import dataclass
 from multiprocessing.connection import Connection
 
 from swarmspec import pipeline
 from swarmspec.diagnostics import Diagnostic, Note, Span, error
+from swarmspec.lsp import lifeline
 from swarmspec.source import SourceFile
 from swarmspec.synthesis import SynthesisResult
 
 UNREALIZABLE = "unrealizable"
 """The code of the diagnostic saying `check` found the mission unrealizable."""
 CHECK_SOURCE = "swarmspec check"
+NICENESS = 10
+"""Added to a check process's niceness: on a busy machine the server's own work (diagnostics
+as you type, requests) runs first."""
 
 
 @dataclass(frozen=True)
@@ -60,8 +66,13 @@ def unrealizable(checked: pipeline.Checked, result: SynthesisResult) -> tuple[Di
         for other in why.core if other is not clause]) for clause in why.core)
 
 
-def run_in_child(conn: Connection, name: str, text: str) -> None:
-    """`run` in a child process: the outcome goes back over `conn`."""
+def run_in_child(conn: Connection, life: Connection, kill_with_parent: bool, name: str,
+                 text: str) -> None:
+    """`run` in a child process: the outcome goes back over `conn`; the process ends when
+    the server does (`lifeline.hold`), and yields the processor to it (typing comes first)."""
+    lifeline.hold(life, kill_with_parent=kill_with_parent)
+    if hasattr(os, "nice"):  # Unix
+        os.nice(NICENESS)
     try:
         conn.send(run(name, text))
     except Exception as exc:  # noqa: BLE001 (the editor gets a message, not a dead pipe)

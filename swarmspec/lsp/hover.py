@@ -6,6 +6,11 @@ initial value, a define its formula, a `swarm` / `control` key what `QpParams` s
 (meaning, unit, default, range), a map glyph or `(c,r)` its cell, and `assume` /
 `guarantee` the GR(1) class the clause was put in. When the text has errors there is no
 mission: the last mission without errors answers, and the hover says so.
+
+Its work is bounded: cells are counted on the abstraction's arrays, a region is looked at
+cell by cell only up to `MAX_HOVER_CELLS`, and the server answers hovers on a worker
+thread, so that no hover holds up other requests (a formation hover on a 1000 x 1000 map
+held every request for 2.5 to 6.5 s).
 """
 
 from __future__ import annotations
@@ -21,6 +26,7 @@ from swarmspec.abstraction.dfts import Dfts
 from swarmspec.controller.params import Param, QpParams, param_specs
 from swarmspec.diagnostics import Span
 from swarmspec.frontend import syntax as sx
+from swarmspec.limits import MAX_HOVER_CELLS
 from swarmspec.lsp.analysis import Analysis
 from swarmspec.lsp.convert import Positions
 from swarmspec.lsp.index import CellMark, Occurrence
@@ -79,9 +85,10 @@ def _about(o: Occurrence, analysis: Analysis, mission: Mission | None,
     return f"{o.kind} `{o.name}`"
 
 
-def cells_text(cells: Sequence[Cell]) -> str:
+def cells_text(cells: Sequence[Cell], total: int | None = None) -> str:
+    """The first cells by name, and how many more of `total` (all of `cells` by default)."""
     shown = " ".join(f"({c},{r})" for c, r in cells[:SHOWN_CELLS])
-    more = len(cells) - SHOWN_CELLS
+    more = (len(cells) if total is None else total) - SHOWN_CELLS
     return shown + (f" and {more} more" if more > 0 else "")
 
 
@@ -98,12 +105,16 @@ def _region(name: str, mission: Mission) -> str:
     region = next((r for r in mission.regions if r.name == name), None)
     if region is None:
         return f"region `{name}`"
-    cells = sorted(region.cells, key=lambda c: (c[1], c[0]))
     side = mission.grid.cell_size
-    head = f"region `{name}`: {_plural(len(cells), 'cell')}, {_g(len(cells) * side * side)} m²"
+    size = len(region.cells)
+    head = f"region `{name}`: {_plural(size, 'cell')}, {_g(size * side * side)} m²"
     if name == OBSTACLE:
         head += " (the built-in region of every `#` cell: the swarm never enters it)"
-    elif cells:
+    if size > MAX_HOVER_CELLS:
+        return head + (f"\n\n(its cells are not listed: a hover looks at regions of up to "
+                       f"{MAX_HOVER_CELLS:,} cells)")
+    cells = sorted(region.cells, key=lambda c: (c[1], c[0]))
+    if name != OBSTACLE and cells:
         blocked = sum(c in mission.grid.obstacles for c in cells)
         cols = [c for c, _ in cells]
         rows = [r for _, r in cells]
@@ -118,9 +129,13 @@ def _formation(f: Formation, mission: Mission, dfts: Dfts) -> str:
     closest = min((math.dist(a, b) for k, a in enumerate(f.offsets) for b in f.offsets[k + 1:]),
                   default=math.inf)
     k = dfts.formations.index(f.name)
-    free = len(mission.grid.free_cells())
-    fits = [(int(c), int(r)) for c, r in zip(*np.nonzero(dfts.exists[k]), strict=True)]
-    fits.sort(key=lambda cell: (cell[1], cell[0]))
+    grid = mission.grid
+    free = grid.columns * grid.rows - sum(map(grid.contains, grid.obstacles))
+    # counted and listed on the arrays: a list of a million cells took seconds
+    fitting = int(dfts.exists[k].sum())
+    rows, cols = np.nonzero(dfts.exists[k].T)  # row by row, as cells are listed
+    first = [(int(c), int(r)) for c, r in zip(cols[:SHOWN_CELLS], rows[:SHOWN_CELLS],
+                                                strict=True)]
     forbidden = int((~dfts.allowed[k]).sum()) if free else 0
     lines = [
         f"formation `{f.name}`: {_plural(len(f.offsets), 'robot')}, offsets from the centroid "
@@ -128,7 +143,8 @@ def _formation(f: Formation, mission: Mission, dfts: Dfts) -> str:
         f"extent {_g(max(xs) - min(xs))} x {_g(max(ys) - min(ys))} m between robot centres; "
         + (f"closest pair {_g(closest)} m (separation {_g(mission.params.separation)} m)"
            if closest < math.inf else "a single robot"),
-        f"fits in {len(fits)} of {free} free cells" + (f": {cells_text(fits)}" if fits else "")
+        f"fits in {fitting} of {free} free cells"
+        + (f": {cells_text(first, fitting)}" if fitting else "")
         + (f" ({forbidden} cells are closed to it by `only` rules)" if forbidden else ""),
     ]
     return "\n\n".join(lines)

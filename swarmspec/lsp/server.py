@@ -10,7 +10,9 @@ from __future__ import annotations
 
 import asyncio
 import logging
+import threading
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 from lsprotocol import types
@@ -20,6 +22,7 @@ from pygls.uris import to_fs_path
 from swarmspec import __version__
 from swarmspec.abstraction import dfts as dfts_mod
 from swarmspec.diagnostics import Diagnostic
+from swarmspec.limits import MAX_LSP_HEAVY_REQUESTS
 from swarmspec.lsp import actions, checks, completion, hover, navigation, symbols
 from swarmspec.lsp.analysis import Analysis
 from swarmspec.lsp.convert import Positions, diagnostic
@@ -36,7 +39,11 @@ class SwarmServer(LanguageServer):
                          text_document_sync_kind=types.TextDocumentSyncKind.Full,
                          protocol_cls=SwarmProtocol)
         self.scheduler = Scheduler(self._publish, self._log, self._text_of, self._name_of)
+        self.heavy = ThreadPoolExecutor(MAX_LSP_HEAVY_REQUESTS, "lsp-heavy")
+        """The workers of the requests whose work grows with the map (hover), so that the
+        event loop keeps answering the others."""
         self._dfts: tuple[Mission, dfts_mod.Dfts] | None = None
+        self._dfts_lock = threading.Lock()
         self._tasks: set[asyncio.Task[Any]] = set()
 
     # --- documents ----------------------------------------------------------------------
@@ -63,10 +70,12 @@ class SwarmServer(LanguageServer):
         return self.scheduler.current(uri) or await self.scheduler.analyse(uri)
 
     def dfts_of(self, mission: Mission) -> dfts_mod.Dfts:
-        """The geometric transition system (for hover), kept for the last mission asked."""
-        if self._dfts is None or self._dfts[0] is not mission:
-            self._dfts = (mission, dfts_mod.build(mission))
-        return self._dfts[1]
+        """The geometric transition system (for hover), kept for the last mission asked
+        (and built once when hovers on several workers ask for it at the same time)."""
+        with self._dfts_lock:
+            if self._dfts is None or self._dfts[0] is not mission:
+                self._dfts = (mission, dfts_mod.build(mission))
+            return self._dfts[1]
 
     def stale_mission(self, uri: str) -> Mission | None:
         return self.scheduler.last_mission.get(uri)
@@ -125,9 +134,12 @@ def shutdown(ls: SwarmServer, params: None) -> None:
 Located = Callable[[SwarmServer, Analysis, Positions, int, int, Any], Any]
 
 
-def at_position(feature: str, options: Any = None) -> Callable[[Located], Located]:
+def at_position(feature: str, options: Any = None, *,
+                heavy: bool = False) -> Callable[[Located], Located]:
     """Register a request about a place in a document: the function gets the document's
-    current analysis, its positions and the place as a 1-based line and column."""
+    current analysis, its positions and the place as a 1-based line and column. A `heavy`
+    one runs on the server's `heavy` workers: the loop answers other requests meanwhile, and
+    a `$/cancelRequest` answers it at once (pygls cancels the task that waits for it)."""
 
     def register(answer: Located) -> Located:
         async def handler(ls: SwarmServer, params: Any) -> Any:
@@ -136,6 +148,9 @@ def at_position(feature: str, options: Any = None) -> Callable[[Located], Locate
                 return None
             at = ls.positions(analysis)
             line, column = at.point(params.position)
+            if heavy:
+                return await asyncio.get_running_loop().run_in_executor(
+                    ls.heavy, answer, ls, analysis, at, line, column, params)
             return answer(ls, analysis, at, line, column, params)
 
         SERVER.feature(feature, options)(handler)
@@ -144,7 +159,7 @@ def at_position(feature: str, options: Any = None) -> Callable[[Located], Locate
     return register
 
 
-@at_position(types.TEXT_DOCUMENT_HOVER)
+@at_position(types.TEXT_DOCUMENT_HOVER, heavy=True)
 def on_hover(ls: SwarmServer, analysis: Analysis, at: Positions, line: int, column: int,
              params: types.HoverParams) -> types.Hover | None:
     return hover.hover(analysis, ls.stale_mission(analysis.uri), ls.dfts_of, line, column, at)
@@ -223,4 +238,5 @@ def serve() -> int:
     try:
         return serve_stdio(SERVER)
     finally:
-        SERVER.scheduler.save_checks.cancel_all()
+        SERVER.scheduler.close()
+        SERVER.heavy.shutdown(wait=False, cancel_futures=True)

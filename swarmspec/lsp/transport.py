@@ -46,6 +46,15 @@ CHUNK = 64 * 1024
 """Bytes read from standard input at a time."""
 
 
+class _AnsweredHere(logging.Filter):
+    """Drops pygls's traceback for a message whose parameters do not fit: `receive` answers
+    it with InvalidParams and logs one line (a client sending many filled the editor's log
+    with tracebacks)."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return not record.getMessage().startswith("Unable to deserialize message")
+
+
 def _message_id(value: dict[str, Any]) -> int | str | None:
     """The id to answer a message with: null unless it is a valid one."""
     found = value.get("id")
@@ -93,9 +102,10 @@ class SwarmProtocol(LanguageServerProtocol):
         try:
             message = self.structure_message(value)
         except JsonRpcException as exc:
+            why = f"{method}: the parameters do not fit: {_why(exc)}"
+            logger.warning("refused a message: %s", why)
             if request:
-                self.refuse(msg_id, JsonRpcInvalidParams(
-                    f"{method}: the parameters do not fit: {_why(exc)}"))
+                self.refuse(msg_id, JsonRpcInvalidParams(why))
             return
         if method == types.INITIALIZE:
             self.initialized = True
@@ -149,6 +159,7 @@ def serve_stdio(server: JsonRPCServer) -> int:
     """Serve over stdin/stdout until `exit` (or the end of input); the exit code."""
     protocol = server.protocol
     assert isinstance(protocol, SwarmProtocol)
+    logging.getLogger("pygls.protocol.json_rpc").addFilter(_AnsweredHere())
     protocol.set_writer(StdoutWriter(sys.stdout.buffer))
     try:
         asyncio.run(_serve(server, protocol, sys.stdin.fileno()))
