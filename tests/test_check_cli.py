@@ -245,3 +245,41 @@ def test_compile_stdin_is_named_by_stdin_filename(tmp_path: Path,
 def test_play_refuses_a_mission_on_stdin(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["play", "-"]) == 2
     assert "play reads your moves from standard input" in capsys.readouterr().err
+
+
+# --- issue 24: a settle_time suggestion that holds when written -----------------------------
+
+SETTLE_FIX = re.compile(r"fix: set settle_time >= ([0-9.]+)")
+
+
+def _too_slow(tmp_path: Path, source: str, old: str, value: str) -> Path:
+    text = (ROOT / source).read_text("utf-8")
+    assert old in text
+    path = tmp_path / Path(source).name
+    path.write_text(text.replace(old, value, 1), "utf-8")
+    return path
+
+
+@pytest.mark.slow  # two or three whole checks per mission
+@pytest.mark.parametrize("source, old, value", [
+    ("specs/paper_case.swarm", "settle_time 4.0", "settle_time 0.3"),
+    ("specs/paper_case.swarm", "settle_time 4.0", "settle_time 0.34"),
+    ("specs/unrealizable/slow_robots.swarm", "settle_time 2.0", "settle_time 2.0"),
+    ("specs/corridor_slow.swarm", "max_speed 0.6",
+     "max_speed 0.6\nend\ncontrol\n  settle_time 1.0"),
+])
+def test_the_suggested_settle_time_makes_the_mission_realizable(
+        source: str, old: str, value: str, tmp_path: Path,
+        capsys: pytest.CaptureFixture[str]) -> None:
+    """Issue 24: written as `check` prints it, the suggestion is realizable; before, the
+    paper case at 0.34 s asked for 0.35, and at 0.35 for 0.36 (another kind of move)."""
+    mission = _too_slow(tmp_path, source, old, value)
+    assert main(["check", str(mission)]) == 1
+    found = SETTLE_FIX.search(capsys.readouterr().out)
+    assert found is not None
+    text = mission.read_text("utf-8")
+    written = re.sub(r"settle_time [0-9.]+", f"settle_time {found.group(1)}", text)
+    if written == text:  # the mission left settle_time at its default
+        written = text.rstrip("\n") + f"\n\ncontrol\n  settle_time {found.group(1)}\nend\n"
+    mission.write_text(written, "utf-8")
+    assert main(["check", str(mission)]) == 0, capsys.readouterr().out

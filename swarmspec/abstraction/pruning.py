@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from swarmspec.abstraction.dfts import Dfts
 from swarmspec.abstraction.explain import why_missing, why_missing_edge
 from swarmspec.abstraction.feasibility import Abstraction, Failure, FailureReason
-from swarmspec.abstraction.moves import worst_starts
+from swarmspec.abstraction.moves import Start, worst_starts
 from swarmspec.abstraction.timing import model_cause, needed
 from swarmspec.controller.program import Edge, State
 from swarmspec.limits import MAX_SEARCHED_SETTLE_TIME
@@ -69,16 +69,55 @@ def explain(mission: Mission, abstraction: Abstraction, regions: Iterable[str]) 
     edge, failure = max(((e, f) for e, f in zip(pruned.edges, pruned.failures, strict=True)
                          if f.reason == reason), key=lambda item: item[1].outcome.distance)
     count = f"{reasons[reason]} of the {len(pruned.edges)} dropped moves"
-    message, fix = describe(mission, edge, failure, count)
+    overall = settle_for_all(mission, abstraction) if reason == FailureReason.SLOW else None
+    message, fix = describe(mission, edge, failure, count, overall)
     return Cause(lost, reason, message, fix)
 
 
-def describe(mission: Mission, edge: Edge, failure: Failure, count: str = "this move"
-             ) -> tuple[str, str]:
-    """(why the QP stage dropped `edge`, the fix), `count` naming the moves meant."""
+def settle_for_all(mission: Mission, abstraction: Abstraction) -> float | None:
+    """The settle_time that keeps every move the stage dropped as too slow (the largest
+    `timing.needed` over the groups of alike moves among them), or
+    None when some kind cannot be kept by a settle_time. Fixing only the move that blocks
+    first would leave the next one: the suggestion is meant to hold when written."""
+    from swarmspec.abstraction.moves import MoveChecker
+
+    checker = MoveChecker(mission)
+    # moves alike in formations, direction and box (relative to the cell) need the same
+    # settle_time: one search per such group
+    groups: dict[tuple[object, ...], tuple[Edge, Failure]] = {}
+    for edge, failure in zip(abstraction.pruned.edges, abstraction.pruned.failures,
+                             strict=True):
+        if failure.reason != FailureReason.SLOW or failure.origin is None:
+            continue
+        (c0, r0), (c1, r1) = edge[0][0], edge[1][0]
+        box = checker.box(*edge)
+        groups.setdefault((edge[0][1], edge[1][1], c1 - c0, r1 - r0,
+                           *checker.relative(edge[0], box, box)), (edge, failure))
+    needs = [_settle_needed(mission, edge, failure) for edge, failure in groups.values()]
+    if not needs or any(n is None or n == math.inf for n in needs):
+        return None
+    return max(n for n in needs if n is not None)
+
+
+def _starts(mission: Mission, edge: Edge, failure: Failure) -> list[Start]:
+    """The start that failed first, then the stage's other worst starts: a value that lets
+    the move arrive from all of them is one the stage keeps the move with."""
+    start = failure.origin
+    assert start is not None
+    return [start, *(s for s in worst_starts(mission, *edge) if s != start)]
+
+
+def _settle_needed(mission: Mission, edge: Edge, failure: Failure) -> float | None:
+    return needed(mission, *edge, _starts(mission, edge, failure), "settle_time")
+
+
+def describe(mission: Mission, edge: Edge, failure: Failure, count: str = "this move",
+             overall: float | None = None) -> tuple[str, str]:
+    """(why the QP stage dropped `edge`, the fix), `count` naming the moves meant;
+    `overall`: the settle_time that keeps every move dropped as too slow (`settle_for_all`)."""
     a, b = edge
     if failure.reason == FailureReason.SLOW:
-        return _slow(mission, edge, failure, count)
+        return _slow(mission, edge, failure, count, overall)
     if failure.reason == FailureReason.STUCK:
         return (f"{count}: the swarm gets stuck, e.g. {_kind(edge)} at {a[0]} from "
                 f"{failure.start}: the robots block each other or a wall of the move's box",
@@ -131,14 +170,13 @@ def _up(x: float, decimals: int) -> str:
     return f"{math.ceil(x * scale - 1e-9) / scale:g}"
 
 
-def _slow(mission: Mission, edge: Edge, failure: Failure, count: str) -> tuple[str, str]:
+def _slow(mission: Mission, edge: Edge, failure: Failure, count: str,
+          overall: float | None = None) -> tuple[str, str]:
     p = mission.params
     a, b = edge
     took = failure.outcome.arrived
     start = failure.origin
-    # the start that failed first, then the stage's other worst starts: a value that lets
-    # the move arrive from all of them is one the stage keeps the move with
-    starts = [start, *(s for s in worst_starts(mission, a, b) if s != start)] if start else []
+    starts = _starts(mission, edge, failure) if start else []
     settle = needed(mission, a, b, starts, "settle_time") if start else None
     speed = needed(mission, a, b, starts, "max_speed") if start else None
     what = (f"a {failure.outcome.distance:.2f} m move at {p.max_speed:g} m/s"
@@ -157,6 +195,9 @@ def _slow(mission: Mission, edge: Edge, failure: Failure, count: str) -> tuple[s
     elif settle is not None:
         message += f"; it needs settle_time >= {_up(settle, 2)} s, the mission sets " \
                    f"{p.settle_time:g} s"
+    if overall is not None and settle is not None and overall > settle:
+        message += f"; settle_time >= {_up(overall, 2)} s keeps every move dropped as too slow"
+        settle = overall
     fixes = []
     if settle is not None and settle != math.inf:
         fixes.append(f"set settle_time >= {_up(settle, 2)}")
