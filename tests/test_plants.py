@@ -231,3 +231,26 @@ def test_a_campaign_names_its_plant_and_repeats_a_run_on_it() -> None:
     assert "--plant" not in reproduce({**line, "plant": None})
     assert IDEAL.to_json() is None and IDEAL.cli_args() == []  # records read as before
     assert PlantSpec("crazyflie").cli_args() == ["--plant", "crazyflie"]
+
+
+@pytest.mark.slow  # 60 simulated seconds on the Crazyflie model: about a minute on CPU
+@pytest.mark.skipif(not HAS_CRAZYFLOW, reason="the extra swarmspec[crazyflie] is not installed")
+def test_the_crazyflie_model_declared_flies_the_paper_case_clean(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """Issue 23: with the Crazyflie's model declared (velocity_lag 0.2, max_accel 7) the
+    paper case flies 60 s with the paper's scenario on crazyflow and the monitor is clean:
+    separation, obstacles, every move within settle_time (the ideal-model controller comes
+    to 0.175 m and a 57.7 s limit cycle there). Nothing is tuned for the run."""
+    out = tmp_path / "run"
+    code = main(["simulate", str(ROOT / "specs" / "paper_case_crazyflie.swarm"),
+                 "--plant", "crazyflie", "--duration", "60",
+                 "--inputs", str(ROOT / "specs" / "scenarios" / "paper_case.json"),
+                 "--out", str(out)])
+    printed = capsys.readouterr().out
+    assert code == 0, printed
+    report = json.loads((out / "report.json").read_text())
+    checks = {c["check"]: c["result"] for c in report["monitor"]["checks"]}
+    assert all(checks[name] == "ok" for name in ("separation", "obstacles", "settle",
+                                                  "speed", "motion")), printed
+    run = record.load(out)
+    assert len(run.word) > 20  # it did the mission, it did not park
