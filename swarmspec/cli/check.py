@@ -142,7 +142,8 @@ def print_report(path: str, result: SynthesisResult, total: float | None = None,
     moves = result.abstraction
     if moves is not None and moves.pruned_moves:
         print(f"    ({moves.pruned_moves} geometrically possible moves dropped: the controller "
-              "does not carry them out within settle_time from every arrival it accepts)")
+              "does not carry them out within settle_time from the stage's worst-case "
+              "arrivals)")
     if moves is not None and moves.reshuffled_switches:
         print(f"    ({moves.reshuffled_switches} formation switches re-assign robots to slots; "
               f"{moves.recovered_switches} of them the controller carries out only that way, "
