@@ -28,6 +28,12 @@ from swarmspec.controller.program import QP_MODES as QP_MODES
 from swarmspec.formula import Value
 from swarmspec.mission import Cell
 
+HELD = len(QP_MODES)
+"""The `qp_modes` code of a sample at which the controller did not solve (its command held
+between two control updates): not a solve, so no mode counts it."""
+SAMPLE_MODES = (*QP_MODES, "held")
+"""Names of the `qp_modes` codes: the QP's modes, then `HELD`."""
+
 TRAJECTORY, TRAJECTORY_CSV = "trajectory.npz", "trajectory.csv"
 WORD, META = "word.jsonl", "run.json"
 FILES = (TRAJECTORY, TRAJECTORY_CSV, WORD, META)
@@ -131,18 +137,20 @@ class Run:
     qp_failures: int
     assumption_violations: int
     qp_modes: np.ndarray | None = None
-    """(T,) per sample, an index into QP_MODES (None in records written before it existed)."""
+    """(T,) per sample, an index into SAMPLE_MODES: the mode of the solve at that sample, or
+    HELD (None in records written before it existed)."""
     actual_velocities: np.ndarray | None = None
     """(T, r, 2) the robots' velocity at each sample as the plant reports it, where
     `velocities` are the commands (None in records written before it existed)."""
     plant: PlantInfo = PlantInfo()
 
     def qp_mode_counts(self) -> dict[str, int] | None:
-        """Samples per QP mode, or None when the record has no modes."""
+        """Solves per QP mode (samples where the command was held are no solve), or None
+        when the record has no modes."""
         if self.qp_modes is None:
             return None
         counts = np.bincount(np.asarray(self.qp_modes, dtype=np.int64),
-                             minlength=len(QP_MODES))
+                             minlength=len(SAMPLE_MODES))
         return {name: int(n) for name, n in zip(QP_MODES, counts, strict=False)}
 
     @property
@@ -204,7 +212,7 @@ def _write_csv(run: Run, path: Path) -> None:
             row += [int(run.target_cells[k][0]), int(run.target_cells[k][1]),
                     run.formation_names[int(run.target_formations[k])], *values]
             if run.qp_modes is not None:
-                row.append(QP_MODES[int(run.qp_modes[k])])
+                row.append(SAMPLE_MODES[int(run.qp_modes[k])])
             writer.writerow(row)
 
 

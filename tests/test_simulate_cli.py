@@ -113,3 +113,24 @@ def test_a_campaign_run_shorter_than_one_step_is_refused(
         capsys: pytest.CaptureFixture[str]) -> None:
     code, err = run(capsys, "campaign", PAPER, "--duration", "1", "--workers", "0")
     assert code == 2 and "shorter than one abstract step" in err
+
+
+def test_modes_are_counted_per_solve_under_a_slower_control_rate(
+        capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    """Issue 24: with --perturb rate the controller solves every 5th sample; the modes were
+    counted per sample ("120 solves: 600 certified"), shares above 100 %."""
+    import json
+    import re
+
+    out = tmp_path / "run"
+    main(["simulate", "specs/paper_case.swarm", "--duration", "4", "--perturb", "rate=20",
+          "--out", str(out)])
+    printed = capsys.readouterr().out
+    found = re.search(r"(\d+) solves: (\d+) certified, (\d+) uncertified, (\d+) fallback",
+                      printed)
+    assert found is not None, printed
+    solves, *modes = (int(g) for g in found.groups())
+    assert solves == 4 * 20 and sum(modes) == solves, printed  # 20 Hz for 4 s
+    stats = json.loads((out / "report.json").read_text())["monitor"]["stats"]
+    shares = [v for k, v in stats.items() if k.endswith("share")]
+    assert shares and all(0.0 <= v <= 1.0 for v in shares), stats

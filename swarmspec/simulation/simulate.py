@@ -23,7 +23,7 @@ import numpy as np
 
 from swarmspec.formula import Value
 from swarmspec.mission import Mission
-from swarmspec.record import Letter, Run
+from swarmspec.record import HELD, Letter, Run
 from swarmspec.simulation.contract import ControllerModule, Inputs
 from swarmspec.simulation.disturbance import Disturbance
 from swarmspec.simulation.disturbance import Plant as Actuators
@@ -168,6 +168,7 @@ def _closed_loop(module: ControllerModule, mission: Mission, environment: Enviro
             if admissible:  # none: every value breaks an assumption, keep the current ones
                 inputs = environment.choose(t, inputs, admissible)
         before = ctl.stats["abstract_steps"]
+        solves = ctl.stats["qp_solves"]
         u = ctl.step(x, inputs)
         if ctl.stats["abstract_steps"] != before:
             (cell, formation) = ctl.target
@@ -178,7 +179,8 @@ def _closed_loop(module: ControllerModule, mission: Mission, environment: Enviro
         target_cells[k] = ctl.target[0]
         target_formations[k] = formation_index[ctl.target[1]]
         valuation_index[k] = valuation_of[tuple(inputs[n] for n in program.input_names)]
-        qp_modes[k] = module.qp_mode(ctl.last_qp)
+        # between control updates (--perturb rate) the command is held: no solve, no mode
+        qp_modes[k] = HELD if ctl.stats["qp_solves"] == solves else module.qp_mode(ctl.last_qp)
         x, actual[k] = move(x, u)
         if progress is not None and k % 100 == 0:
             progress(t)
