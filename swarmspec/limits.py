@@ -131,6 +131,11 @@ MAX_SEARCHED_SETTLE_TIME = 120.0
 """Longest settle_time the settle-time explanation tries: every try simulates the move for
 that long, at the QP's step (a fuzzed mission at 0.0009 m/s needed 963 s, and `check` took 96 s)."""
 
+MAX_FIX_SEARCH_SECONDS = 30.0
+"""Wall time `check` spends on one search for a settle_time or max_speed that fixes moves
+dropped as too slow; past it the explanation says the search stopped (a 25-robot move is a
+second of simulation, and the search asks every worst start about ten times)."""
+
 MAX_GOAL_VALUATIONS = 4096
 """A goal is evaluated once per valuation of the inputs it mentions, up to this many."""
 

@@ -283,3 +283,20 @@ def test_the_suggested_settle_time_makes_the_mission_realizable(
         written = text.rstrip("\n") + f"\n\ncontrol\n  settle_time {found.group(1)}\nend\n"
     mission.write_text(written, "utf-8")
     assert main(["check", str(mission)]) == 0, capsys.readouterr().out
+
+
+def test_the_fix_search_stops_at_its_budget(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                            capsys: pytest.CaptureFixture[str]) -> None:
+    """A 25-robot unrealizable mission spent 220-259 s in the settle-time search (issue 25):
+    the search has a budget, and past it the explanation says so and still gives a fix."""
+    from swarmspec.abstraction import pruning, timing
+
+    monkeypatch.setattr(timing, "MAX_FIX_SEARCH_SECONDS", 0.0)
+    monkeypatch.setattr(pruning, "MAX_FIX_SEARCH_SECONDS", 0.0)
+    mission = _too_slow(tmp_path, "specs/paper_case.swarm", "settle_time 4.0", "settle_time 0.3")
+    started = time.monotonic()
+    assert main(["check", str(mission)]) == 1
+    out = capsys.readouterr().out
+    assert "that fixes it stopped after 0 s" in out, out
+    assert "fix: a longer settle_time or a higher max_speed (the search ran out of time)" in out
+    assert time.monotonic() - started < 60

@@ -17,9 +17,9 @@ from swarmspec.abstraction.dfts import Dfts
 from swarmspec.abstraction.explain import why_missing, why_missing_edge
 from swarmspec.abstraction.feasibility import Abstraction, Failure, FailureReason
 from swarmspec.abstraction.moves import Start, worst_starts
-from swarmspec.abstraction.timing import model_cause, needed
+from swarmspec.abstraction.timing import SearchStopped, deadline, model_cause, needed
 from swarmspec.controller.program import Edge, State
-from swarmspec.limits import MAX_SEARCHED_SETTLE_TIME
+from swarmspec.limits import MAX_FIX_SEARCH_SECONDS, MAX_SEARCHED_SETTLE_TIME
 from swarmspec.mission import Mission
 
 
@@ -77,7 +77,8 @@ def explain(mission: Mission, abstraction: Abstraction, regions: Iterable[str]) 
 def settle_for_all(mission: Mission, abstraction: Abstraction) -> float | None:
     """The settle_time that keeps every move the stage dropped as too slow (the largest
     `timing.needed` over the groups of alike moves among them), or
-    None when some kind cannot be kept by a settle_time. Fixing only the move that blocks
+    None when some kind cannot be kept by a settle_time or the search ran out of time
+    (`limits.MAX_FIX_SEARCH_SECONDS`). Fixing only the move that blocks
     first would leave the next one: the suggestion is meant to hold when written."""
     from swarmspec.abstraction.moves import MoveChecker
 
@@ -93,7 +94,12 @@ def settle_for_all(mission: Mission, abstraction: Abstraction) -> float | None:
         box = checker.box(*edge)
         groups.setdefault((edge[0][1], edge[1][1], c1 - c0, r1 - r0,
                            *checker.relative(edge[0], box, box)), (edge, failure))
-    needs = [_settle_needed(mission, edge, failure) for edge, failure in groups.values()]
+    until = deadline()
+    try:
+        needs = [needed(mission, *edge, _starts(mission, edge, failure), "settle_time", until)
+                 for edge, failure in groups.values()]
+    except SearchStopped:
+        return None
     if not needs or any(n is None or n == math.inf for n in needs):
         return None
     return max(n for n in needs if n is not None)
@@ -107,8 +113,16 @@ def _starts(mission: Mission, edge: Edge, failure: Failure) -> list[Start]:
     return [start, *(s for s in worst_starts(mission, *edge) if s != start)]
 
 
-def _settle_needed(mission: Mission, edge: Edge, failure: Failure) -> float | None:
-    return needed(mission, *edge, _starts(mission, edge, failure), "settle_time")
+def _search(mission: Mission, edge: Edge, starts: list[Start], key: str
+            ) -> tuple[float | None, bool]:
+    """`timing.needed` of `key` for `edge` from `starts` within the search's time budget,
+    and whether the budget ran out first (then the value is None)."""
+    if not starts:
+        return None, False
+    try:
+        return needed(mission, *edge, starts, key, deadline()), False
+    except SearchStopped:
+        return None, True
 
 
 def describe(mission: Mission, edge: Edge, failure: Failure, count: str = "this move",
@@ -177,8 +191,8 @@ def _slow(mission: Mission, edge: Edge, failure: Failure, count: str,
     took = failure.outcome.arrived
     start = failure.origin
     starts = _starts(mission, edge, failure) if start else []
-    settle = needed(mission, a, b, starts, "settle_time") if start else None
-    speed = needed(mission, a, b, starts, "max_speed") if start else None
+    settle, settle_stopped = _search(mission, edge, starts, "settle_time")
+    speed, speed_stopped = _search(mission, edge, starts, "max_speed")
     what = (f"a {failure.outcome.distance:.2f} m move at {p.max_speed:g} m/s"
             if a[1] == b[1] else _kind(edge))
     timing = "does not arrive in time" if took is None else f"takes {took:.2f} s"
@@ -198,6 +212,11 @@ def _slow(mission: Mission, edge: Edge, failure: Failure, count: str,
     if overall is not None and settle is not None and overall > settle:
         message += f"; settle_time >= {_up(overall, 2)} s keeps every move dropped as too slow"
         settle = overall
+    stopped = [key for key, flag in (("settle_time", settle_stopped),
+                                      ("max_speed", speed_stopped)) if flag]
+    if stopped:
+        message += f"; the search for a {' or '.join(stopped)} that fixes it stopped after " \
+                   f"{MAX_FIX_SEARCH_SECONDS:g} s"
     fixes = []
     if settle is not None and settle != math.inf:
         fixes.append(f"set settle_time >= {_up(settle, 2)}")
@@ -205,6 +224,8 @@ def _slow(mission: Mission, edge: Edge, failure: Failure, count: str,
         fixes.append(f"max_speed >= {_up(speed, 2 - math.floor(math.log10(speed)))}")
     if fixes:
         fix = " or ".join(fixes)
+    elif stopped:
+        fix = "a longer settle_time or a higher max_speed (the search ran out of time)"
     elif settle == math.inf:
         fix = (f"a settle_time far beyond {max(MAX_SEARCHED_SETTLE_TIME, p.settle_time):g} s, "
                "or a max_speed that suits the cells")

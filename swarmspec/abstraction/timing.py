@@ -20,13 +20,14 @@ without the guarantee; the feasibility stage then measures the move instead.
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from swarmspec.controller.params import QpParams, param_specs
-from swarmspec.limits import MAX_SEARCHED_SETTLE_TIME
+from swarmspec.limits import MAX_FIX_SEARCH_SECONDS, MAX_SEARCHED_SETTLE_TIME
 from swarmspec.mission import Mission
 
 if TYPE_CHECKING:  # `lint` needs the closed-form bound only, not the QP (nor casadi)
@@ -58,15 +59,27 @@ def one_cell_move(params: QpParams, cell_size: float) -> float:
     return cell_size + params.goal_tolerance
 
 
-def _arrives(mission: Mission, a: State, b: State, starts: list[Start], **change: Any) -> bool:
+class SearchStopped(Exception):  # noqa: N818 (it is not an error: the budget ran out)
+    """A fix search ran past its deadline (`limits.MAX_FIX_SEARCH_SECONDS`)."""
+
+
+def deadline() -> float:
+    """The end of a fix search that starts now (`time.monotonic` seconds)."""
+    return time.monotonic() + MAX_FIX_SEARCH_SECONDS
+
+
+def _arrives(mission: Mission, a: State, b: State, starts: list[Start],
+             until: float | None = None, **change: Any) -> bool:
     """Does a -> b, from every start in `starts` that lies inside its own box, arrive within
     settle_time with the parameters changed as given? A start that fails moves to the front
-    of `starts`, so the next question asks it first."""
+    of `starts`, so the next question asks it first. SearchStopped past `until`."""
     from swarmspec.abstraction.moves import MoveChecker
 
     changed = replace(mission, params=replace(mission.params, **change))
     checker = MoveChecker(changed)
     for k, start in enumerate(starts):
+        if until is not None and time.monotonic() > until:
+            raise SearchStopped
         outcome = checker.outcome(a, b, start, None)
         if outcome is not None and not outcome.ok(checker.limit):
             starts.insert(0, starts.pop(k))
@@ -92,15 +105,15 @@ def model_cause(mission: Mission, a: State, b: State, starts: list[Start]) -> st
     return " and ".join(f"{key} {value:g} {units[key]}" for key, value in declared)
 
 
-def needed(mission: Mission, a: State, b: State, starts: list[Start], key: str
-           ) -> float | None:
+def needed(mission: Mission, a: State, b: State, starts: list[Start], key: str,
+           until: float | None = None) -> float | None:
     """The smallest settle_time (key "settle_time") or max_speed ("max_speed") with which the
     move a -> b arrives in time from every one of `starts` (the stage's worst starts: so the
     value found is one the stage accepts the move with, not only from the start that failed
     first), by bisection between the mission's value and one at which the certificate holds
     all the way, capped at the parameter's maximum (and a settle_time at
     MAX_SEARCHED_SETTLE_TIME); None if even that is not enough, inf if not even the searched
-    settle_time is."""
+    settle_time is. SearchStopped when the search runs past `until`."""
     p = mission.params
     starts = list(starts)
     distance = max(float(np.linalg.norm(np.asarray(start.offset)
@@ -122,12 +135,12 @@ def needed(mission: Mission, a: State, b: State, starts: list[Start], key: str
     if maximum is not None and high > maximum:
         high, capped = maximum, True  # a value the language refuses is no fix; nor is one
         # the search does not simulate
-    if high <= low or not _arrives(mission, a, b, starts, **{key: high}):
+    if high <= low or not _arrives(mission, a, b, starts, until, **{key: high}):
         # a failure at the search's own cap is "longer than searched", not "never"
         return math.inf if capped and key == "settle_time" else None
     for _ in range(BISECTIONS):
         mid = 0.5 * (low + high)
-        if _arrives(mission, a, b, starts, **{key: mid}):
+        if _arrives(mission, a, b, starts, until, **{key: mid}):
             high = mid
         else:
             low = mid
