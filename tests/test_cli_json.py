@@ -189,9 +189,9 @@ def test_compile_graph_monitor_simulate(tmp_path: Path, capsys: pytest.CaptureFi
     run_dir = tmp_path / "run"
     code, doc = document(capsys, "simulate", "--format", "json", PAPER, "--duration", "4",
                          "--out", str(run_dir))
-    assert code in (0, 1) and doc["result"]["out"] == str(run_dir)
+    assert code in (0, 1, 3) and doc["result"]["out"] == str(run_dir)
     code, doc = document(capsys, "monitor", "--format", "json", str(run_dir))
-    assert doc["result"]["ok"] == (code == 0) and statuses(doc) == ["ok"]
+    assert doc["result"]["ok"] == (code != 1) and statuses(doc) == ["ok"]
 
 
 def test_an_internal_error_still_gives_one_document(capsys: pytest.CaptureFixture[str],

@@ -194,7 +194,7 @@ def test_a_full_disk_leaves_the_previous_run(mission: Path, capsys: pytest.Captu
                                             monkeypatch: pytest.MonkeyPatch) -> None:
     run = mission.parent / "run"
     code, _, _ = cli(capsys, "simulate", "m.swarm", "--duration", "4", "--out", "run")
-    assert code in (0, 1)
+    assert code in (0, 1, 3)
     before = {p.name: p.read_bytes() for p in run.iterdir()}
     assert {"trajectory.npz", "trajectory.csv", "word.jsonl", "run.json",
             "report.json"} <= set(before)
@@ -348,11 +348,11 @@ def test_simulate_after_a_full_disk_cut_the_cached_module(mission: Path,
     cache = mission.parent / "cache"
     monkeypatch.setattr(locations, "cache_dir", lambda: cache)
     code, _, _ = cli(capsys, "simulate", "m.swarm", "--duration", "4", "--out", "run")
-    assert code in (0, 1)
+    assert code in (0, 1, 3)
     (module,) = cache.glob("*.py")
     module.write_bytes(b"")  # what a full disk left
     code, _, _ = cli(capsys, "simulate", "m.swarm", "--duration", "4", "--out", "run")
-    assert code in (0, 1) and module.stat().st_size > 0
+    assert code in (0, 1, 3) and module.stat().st_size > 0
 
 
 # --- 5. the feasibility store's trim deletes only its own folders -------------------------
@@ -824,13 +824,13 @@ def test_a_reused_run_folder_keeps_no_figures_of_the_previous_run(
         mission: Path, capsys: pytest.CaptureFixture[str]) -> None:
     run = mission.parent / "run"
     code, _, _ = cli(capsys, "simulate", "m.swarm", "--duration", "4", "--out", "run", "--plot")
-    assert code in (0, 1)
+    assert code in (0, 1, 3)
     assert {"run.png", "strip.png", "abstract.png"} <= {p.name for p in run.iterdir()}
     (run / "notes.txt").write_text("mine\n")  # the user's: never removed
     (run / "strip.png").write_bytes(b"edited by the user")  # changed since: kept
     code, _, _ = cli(capsys, "simulate", "m.swarm", "--duration", "4", "--seed", "3",
                      "--out", "run")
-    assert code in (0, 1)
+    assert code in (0, 1, 3)
     assert sorted(p.name for p in run.iterdir()) == sorted(
         ["trajectory.npz", "trajectory.csv", "word.jsonl", "run.json", "report.json",
          "notes.txt", "strip.png", files.MANIFEST])
@@ -857,7 +857,7 @@ def test_scenario_events_after_the_run_are_named_with_their_line(
     (mission.parent / "late.json").write_text(LATE)
     code, _, err = cli(capsys, "simulate", "m.swarm", "--inputs", "late.json", "--duration",
                        "4", "--out", "run")
-    assert code in (0, 1)
+    assert code in (0, 1, 3)
     assert ("late.json:6: warning: the event at t = 90 s comes after the run's end (4 s) and "
             "is never applied; give a --duration of at least 90 s") in err
     assert "late.json:4: warning: the event at t = 500 s" in err

@@ -292,7 +292,8 @@ def test_unvisited_liveness_assumption_releases_liveness_guarantees() -> None:
     short = runs.build_run(mission, runs.GOOD_STEPS[:9])   # battery never low, goal never reached
     report = check(mission, short, require_liveness=True)
     assert report.ok and report.row("liveness").result == "warn"
-    assert "no obligation" in report.of("liveness")[0].message
+    assert "the swarm may be waiting for the environment" in report.of("liveness")[0].message
+    assert report.verdict is not None and report.verdict.kind == monitor.INCONCLUSIVE
 
 
 def test_formations_are_checked_up_to_the_assignment(mission: Mission, good: Run) -> None:
@@ -336,3 +337,64 @@ def test_monitor_numbers_robots_from_0(mission: Mission, good: Run) -> None:
         p[sample(good, 1.0), 2] = (0.02, 0.5)
     report = check(mission, runs.edit_positions(good, outside))
     assert report.of("boundary")[0].message.startswith("robot 2 at (0.020, 0.500)")
+
+
+NEAR_FORMATIONS = """\
+mission near_formations
+workspace 3 x 1 cell 1.0
+map
+  H . G
+end
+legend
+  H = home
+  G = goal
+end
+swarm
+  robots 2
+  radius 0.05
+  separation 0.3
+  max_speed 5.0
+end
+formation line = (-0.2, 0) (0.2, 0)
+formation ring = (-0.2, 0.022) (0.2, -0.022)
+start home ring
+guarantee always eventually (goal & ring)
+"""
+"""Two robots whose 'ring' and 'line' are 0.044 m apart under the best assignment, less than
+formation_tolerance 0.05 (lint W409), as in the campaigns' two-robot missions of issue 24."""
+
+
+def test_a_formation_is_judged_by_the_tolerance_not_by_the_nearest(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """Issue 24: the swarm arrives in 'ring' bent 0.030 m toward 'line' (within the
+    tolerance of 'ring', but nearer 'line'): `swarmspec monitor` failed the arrival because
+    'line' was nearer. It is judged against the formation it claims, by the tolerance."""
+    from swarmspec.cli import main
+    from swarmspec.frontend import load_text
+
+    path = tmp_path / "near.swarm"
+    path.write_text(NEAR_FORMATIONS, "utf-8")
+    near = load_text(NEAR_FORMATIONS, str(path)).mission
+    assert near is not None
+    steps: list[runs.Step] = [((0, 0), "ring", {}), ((1, 0), "ring", {}), ((2, 0), "ring", {})]
+    built = runs.build_run(near, steps)
+    reached = built.word[-1].time_reached
+    assert reached is not None
+
+    def bent(dy: float) -> Path:
+        """The run with both robots `dy` m nearer 'line' from their arrival in 'ring' on."""
+        def edit(t: np.ndarray, p: np.ndarray) -> None:
+            k = sample(built, reached)
+            p[k - 2:, 0, 1] -= dy
+            p[k - 2:, 1, 1] += dy
+        out = tmp_path / f"bent_{dy}"
+        save(runs.edit_positions(built, edit), out)
+        return out
+
+    assert main(["monitor", str(bent(0.015)), "--mission", str(path)]) == 0
+    text = capsys.readouterr().out
+    assert "arrival      ok" in text and "formation error <= 0.030 m (tol 0.05)" in text
+    # bent 0.060 m from 'ring' it is not in 'ring' any more (and is named nearer 'line')
+    assert main(["monitor", str(bent(0.03)), "--mission", str(path)]) == 1
+    text = capsys.readouterr().out
+    assert "formation error 0.060 m (tol 0.05), closer to 'line'" in text

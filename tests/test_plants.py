@@ -152,7 +152,7 @@ def test_simulate_lag_from_the_command_line(tmp_path: Path,
     out = tmp_path / "run"
     code = main(["simulate", str(PAPER), "--plant", "lag", "--lag", "0.2", "--duration", "4",
                  "--out", str(out)])
-    assert code in (0, 1), capsys.readouterr().err
+    assert code in (0, 1, 3), capsys.readouterr().err
     run = record.load(out)
     assert run.plant.name == "lag" and dict(run.plant.parameters) == {"tau_s": 0.2}
     assert run.actual_velocities is not None
@@ -202,7 +202,7 @@ def test_crazyflie_flies_the_paper_case(tmp_path: Path, monkeypatch: pytest.Monk
     code = main(["simulate", str(PAPER), "--plant", "crazyflie", "--duration", "4",
                  "--inputs", str(ROOT / "specs" / "scenarios" / "paper_case.json"),
                  "--out", str(out)])
-    assert code in (0, 1), capsys.readouterr().err  # the monitor's verdict, not a crash
+    assert code in (0, 1, 3), capsys.readouterr().err  # the monitor's verdict, not a crash
     run = record.load(out)
     assert run.plant.name == "crazyflie" and run.plant.speed_overshoot > 0
     assert run.actual_velocities is not None

@@ -15,8 +15,10 @@ from swarmspec.cli.output import Output, envelope, run_reported
 def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = add_command(sub, "monitor", "check a recorded run against its mission", run,
                     "example:\n  swarmspec monitor ~/.cache/swarmspec/runs/paper_case\n"
-                    "exit status: 0 the run satisfies the mission, 1 it does not, 2 the run or "
-                    "the mission cannot be read, or the mission is not the run's\n")
+                    "exit status: 0 the run satisfies the mission, 1 it violates it, 2 the "
+                    "run or the mission cannot be read, or the mission is not the run's, 3 "
+                    "inconclusive: nothing failed, but the run ended waiting for a liveness "
+                    "guarantee (docs/simulation.md)\n")
     p.add_argument("run_dir", metavar="RUN_DIR")
     p.add_argument("--mission", metavar="FILE", help="default: the run's mission file")
     add_format(p)
@@ -38,7 +40,7 @@ def run(args: argparse.Namespace, out: Output) -> int:
 
 def check_run(run_dir: Path, mission_path: str | Path | None = None, *, fmt: str = "text",
               require_liveness: bool | None = None) -> int:
-    """0 all holds, 1 a check failed, 2 the run or the mission could not be read."""
+    """0 satisfied, 1 violated, 2 the run or the mission could not be read, 3 inconclusive."""
     return run_reported(Output("monitor", json=fmt == "json"), lambda out: check_into(
         out, run_dir, mission_path, require_liveness=require_liveness))
 

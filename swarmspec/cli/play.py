@@ -16,7 +16,7 @@ import re
 import sys
 from collections.abc import Iterator
 from dataclasses import dataclass
-from typing import TextIO
+from typing import TYPE_CHECKING, TextIO
 
 from swarmspec import pipeline
 from swarmspec.cli.common import EXIT_OK, STDIN, add_command, in_range, load
@@ -27,6 +27,9 @@ from swarmspec.controller.program import State
 from swarmspec.limits import MAX_LISTED, MAX_MAP_COLUMNS
 from swarmspec.mission import OBSTACLE, ClauseKind, Mission
 from swarmspec.source import SourceFile
+
+if TYPE_CHECKING:  # synthesis is imported where a game is played
+    from swarmspec.synthesis.counter import Doom
 
 EXAMPLES = """\
 examples:
@@ -118,6 +121,18 @@ def pursued(mission: Mission, goal: int) -> str:
     return f"pursuing {s.file}:{s.line}:{s.column}: 'guarantee {' '.join(clause.text.split())}'"
 
 
+def doom_text(mission: Mission, doom: Doom | None) -> str:
+    """What a move loses, after it in the list ('' if the swarm can keep its safety
+    guarantees from there whatever the environment does)."""
+    if doom is None:
+        return ""
+    quoted = " and ".join(f"'guarantee {' '.join(mission.guarantees[i].text.split())}'"
+                          for i in doom.guarantees) or "the moves the abstraction keeps"
+    turns = "1 turn" if doom.turns == 1 else f"{doom.turns} turns"
+    return (f"  -- loses {quoted}: from there the environment can leave the swarm no move it "
+            f"allows within {turns}")
+
+
 def choose(lines: Iterator[str], count: int, out: TextIO) -> int | None:
     """The index the user picks among `count` entries (None: quit)."""
     while True:
@@ -177,12 +192,13 @@ class Board:
 
 def _play_moves(board: Board, diagnosis: object, lines: Iterator[str], steps: int) -> None:
     """The user moves the swarm; the counter-strategy picks the inputs."""
-    from swarmspec.synthesis.counter import Position
+    from swarmspec.synthesis.counter import Position, SafetyRegion
     from swarmspec.synthesis.reasons import Diagnosis
 
     assert isinstance(diagnosis, Diagnosis) and diagnosis.counter and diagnosis.play
     mission, out = board.mission, board.out
     counter, names = diagnosis.counter, mission.formation_names
+    region = SafetyRegion(counter.game)
     print(f"unrealizable: {diagnosis.reason.line}", file=out)
     print("you move the swarm; the environment plays its winning strategy", file=out)
     board.key()
@@ -205,12 +221,18 @@ def _play_moves(board: Board, diagnosis: object, lines: Iterator[str], steps: in
                   file=out)
             return
         here = ((pos.state[1], pos.state[2]), names[pos.state[0]])
-        for k, (f, c, r) in enumerate(moves, start=1):
-            print(f"  {k}. {move_text(here, ((c, r), names[f]))}", file=out)
+        # a move the safety guarantees allow now may still lose them later: those come last,
+        # each with the guarantee it loses, so Enter never walks into a dead end
+        dooms = [region.doom(Position(m, inputs)) for m in moves]
+        order = sorted(range(len(moves)), key=lambda k: dooms[k] is not None)
+        for k, m in enumerate(order, start=1):
+            f, c, r = moves[m]
+            print(f"  {k}. {move_text(here, ((c, r), names[f]))}{doom_text(mission, dooms[m])}",
+                  file=out)
         pick = choose(lines, len(moves), out)
         if pick is None:
             break
-        pos = Position(moves[pick], inputs)
+        pos = Position(moves[order[pick]], inputs)
     print("stopped: whatever the swarm does, the environment's strategy keeps it from the "
           "core's guarantees", file=out)
 

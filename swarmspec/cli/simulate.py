@@ -51,7 +51,8 @@ examples:
   swarmspec simulate specs/paper_case.swarm --seed 7 --perturb noise=0.01 --perturb rate=50
   swarmspec simulate specs/paper_case.swarm --plant lag --lag 0.2
   swarmspec simulate specs/paper_case.swarm --plant crazyflie --duration 20
-exit status: 0 the run satisfies the mission, 1 it does not (or errors), 2 cannot run
+exit status: 0 the run satisfies the mission, 1 it does not (or errors), 2 cannot run,
+3 inconclusive: the run ended waiting for a liveness guarantee (docs/simulation.md)
 """
 
 

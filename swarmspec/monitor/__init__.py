@@ -13,11 +13,15 @@ cannot hide itself here. It checks two layers:
 From the first transition whose inputs break an assumption on, a violated
 guarantee is only "excused" (GR(1): no obligation); physical checks are never
 excused. `ok` is True iff there is no finding of severity "failure"
-(`report.py`); `exit_code` turns that into 0 / 1 (the `swarmspec monitor`
-command is `cli/monitor.py`).
+(`report.py`). The verdict (`report.judge`) is what a finite run can tell:
+satisfied, violated with a witness, or inconclusive with the liveness clauses
+it cannot judge; `exit_code` turns it into 0 / 1 / 3 (the `swarmspec monitor`
+command is `cli/monitor.py`; 2 is its "cannot read").
 """
 
 from __future__ import annotations
+
+from dataclasses import replace
 
 from swarmspec.mission import Mission
 from swarmspec.monitor import word
@@ -32,16 +36,22 @@ from swarmspec.monitor.physical import (
 from swarmspec.monitor.report import (
     CHECK_ORDER,
     EXCUSED,
+    EXIT_CODES,
     FAILURE,
+    INCONCLUSIVE,
     INFO,
+    SATISFIED,
     SEVERITIES,
+    VIOLATED,
     WARNING,
     CheckRow,
     Finding,
     Findings,
     LivenessStat,
     MonitorReport,
+    Verdict,
     exit_code,
+    judge,
     render_table,
     report_json,
 )
@@ -49,9 +59,10 @@ from swarmspec.monitor.semantics import holds
 from swarmspec.monitor.word import different_mission, liveness_horizon, moves
 from swarmspec.record import Run
 
-__all__ = ["CHECK_ORDER", "EXCUSED", "FAILURE", "GEOMETRY_TOLERANCE", "INFO",
-           "SETTLE_ALLOWANCE", "SEVERITIES", "SPEED_TOLERANCE",
-           "WARNING", "CheckRow", "Finding", "LivenessStat", "MonitorReport", "check",
+__all__ = ["CHECK_ORDER", "EXCUSED", "EXIT_CODES", "FAILURE", "GEOMETRY_TOLERANCE",
+           "INCONCLUSIVE", "INFO", "SATISFIED", "SETTLE_ALLOWANCE", "SEVERITIES",
+           "SPEED_TOLERANCE", "VIOLATED", "WARNING", "CheckRow", "Finding", "LivenessStat",
+           "MonitorReport", "Verdict", "check",
            "different_mission", "exit_code", "holds", "liveness_horizon", "moves", "render_table",
            "report_json"]
 
@@ -60,7 +71,7 @@ def check(mission: Mission, run: Run, require_liveness: bool | None = None) -> M
     """Check a recorded run against its mission, in CHECK_ORDER (see the module docstring)."""
     found = Findings()
     if not word.check_record(mission, run, found):
-        return found.report()  # the other checks would misread an empty or malformed record
+        return _judged(found.report())  # the other checks would misread such a record
     # computed first: init, safety and liveness are excused from the first break on
     breaks = word.assumption_breaks(mission, run.word)
     broken_at = breaks[0].step if breaks else None
@@ -73,5 +84,9 @@ def check(mission: Mission, run: Run, require_liveness: bool | None = None) -> M
     stats: Stats = {}
     for physical_check in PHYSICAL_CHECKS:
         stats.update(physical_check(mission, run, found))
-    return found.report(liveness, broken_at, stats, certified_shares(run))
+    return _judged(found.report(liveness, broken_at, stats, certified_shares(run)))
+
+
+def _judged(report: MonitorReport) -> MonitorReport:
+    return replace(report, verdict=judge(report))
 

@@ -15,8 +15,11 @@ Never excused: the QP's runtime guarantees do not depend on the inputs.
   * arrival: at time_reached the swarm really is there, judged by the positions and not by
     the controller's tolerances: the centroid is in the letter's cell, and the robots are in
     the letter's formation up to the letter's robot-to-slot assignment (every pair within
-    formation_tolerance + 1e-3 m of it, and no other formation of the mission closer, each
-    with its best assignment), at the nearest sample or a neighbour;
+    formation_tolerance + 1e-3 m of it), at the nearest sample or a neighbour. The claimed
+    formation is judged by the tolerance alone: another formation of the mission closer to
+    the robots does not fail the arrival (two formations nearer each other than the
+    tolerance cannot be told apart by it; lint warns W409), it is only named when the
+    arrival fails;
   * qp: QP stops (u = 0) are a warning;
   * certificate: the share of each move's control steps under the fixed-time certificate
     (information: the settle check judges the timing itself).
@@ -36,7 +39,7 @@ from scipy.optimize import linear_sum_assignment
 
 from swarmspec.mission import Grid, Mission
 from swarmspec.monitor.report import FAILURE, WARNING, Findings
-from swarmspec.record import Letter, Run
+from swarmspec.record import HELD, Letter, Run
 
 GEOMETRY_TOLERANCE = 1e-3
 """Metres allowed below separation, into an obstacle or across the boundary."""
@@ -292,11 +295,11 @@ class _Arrival:
     error: float
     """Formation error to the letter's formation."""
     nearest: str
-    """The mission's formation with the smallest error (the letter's on ties)."""
+    """The mission's formation with the smallest error (the letter's on ties): named in a
+    failure's message, never a reason for one."""
 
-    def ok(self, formation: str, tolerance: float) -> bool:
-        return self.in_cell and self.error <= tolerance + GEOMETRY_TOLERANCE \
-            and self.nearest == formation
+    def ok(self, tolerance: float) -> bool:
+        return self.in_cell and self.error <= tolerance + GEOMETRY_TOLERANCE
 
 
 def _arrival(grid: Grid, offsets: dict[str, np.ndarray], letter: Letter,
@@ -326,7 +329,7 @@ def check_arrival(mission: Mission, run: Run, found: Findings) -> Stats:
         k = int(np.searchsorted(run.times, x.time_reached))
         samples = [_arrival(grid, offsets, x, run.positions[i]) for i in (k, k - 1, k + 1)
                    if 0 <= i < len(run.times)]
-        good = [a for a in samples if a.ok(x.formation, tolerance)]
+        good = [a for a in samples if a.ok(tolerance)]
         best = good[0] if good else samples[0]
         least_margin, worst_error = min(least_margin, best.margin), max(worst_error, best.error)
         if good:
@@ -372,6 +375,7 @@ def certified_shares(run: Run) -> tuple[float | None, ...]:
         end = x.time_reached if x.time_reached is not None else math.inf
         b = int(np.searchsorted(run.times, end))
         steps = modes[a:b]
+        steps = steps[steps != HELD]  # held samples are no solve
         shares.append(float(np.mean(steps == 0)) if steps.size else None)
     return tuple(shares)
 

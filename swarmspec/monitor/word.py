@@ -276,12 +276,13 @@ def liveness_stats(mission: Mission, run: Run) -> tuple[LivenessStat, ...]:
                 continue
             visits = [x for x in reached
                       if holds_where_defined(clause.body, atoms, x, _following(word, x))]
-            marks_steps = [0, *[v.step for v in visits], len(word) - 1]
-            marks_time = [0.0, *[_letter_time(v) for v in visits], run.duration]
-            gap_steps = int(np.max(np.diff(marks_steps)))
-            gap_time = float(np.max(np.diff(marks_time)))
-            stats.append(LivenessStat(clause.text, assumption, len(visits), gap_steps,
-                                      gap_time))
+            # waits: from the start to the first visit, between visits, and the one at the end
+            steps = np.diff([0, *[v.step for v in visits], len(word) - 1])
+            waits = np.diff([0.0, *[_letter_time(v) for v in visits], run.duration])
+            stats.append(LivenessStat(
+                clause.text, assumption, len(visits), int(np.max(steps)), float(np.max(waits)),
+                int(steps[-1]), float(waits[-1]),
+                float(np.max(waits[:-1])) if visits else None))
     return tuple(stats)
 
 
@@ -303,7 +304,8 @@ def check_liveness(mission: Mission, run: Run, found: Findings, broken_at: int |
             found.add("liveness", EXCUSED, message + " (the inputs broke an assumption)")
         elif dead_assumption:
             found.add("liveness", WARNING, message + " (a liveness assumption was never "
-                                                     "visited either: no obligation)")
+                                                     "met either: the swarm may be waiting "
+                                                     "for the environment)")
         elif required:
             found.add("liveness", FAILURE, message)
         else:

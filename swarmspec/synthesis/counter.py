@@ -28,6 +28,7 @@ from dataclasses import dataclass
 
 from swarmspec.controller.program import StateKey, Valuation
 from swarmspec.limits import PLAY_LIMIT
+from swarmspec.mission import ClauseKind
 from swarmspec.synthesis.bdd import Node
 from swarmspec.synthesis.bdd_game import F, Game, Space, X, Y, cudd, input_var
 from swarmspec.synthesis.extract import successors
@@ -185,6 +186,68 @@ class CounterStrategy:
         rel = self.bdd.let(bits, self.ops.sys)
         return [s for s in successors(self.game.dfts, pos.state)
                 if self._holds(rel, self.space.state_bits(*s, True))]
+
+
+@dataclass(frozen=True)
+class Doom:
+    """A position from which the environment can leave the swarm without a move the safety
+    guarantees allow (the swarm's safety game is lost there)."""
+
+    turns: int
+    """Within this many of its inputs at most."""
+    guarantees: tuple[int, ...]
+    """Indices into mission.guarantees: the safety guarantees each of which alone loses it,
+    or, when none does alone, all the game's safety guarantees (empty: the DFTS alone)."""
+
+
+class SafetyRegion:
+    """Where the swarm can keep the game's safety guarantees forever, whatever admissible
+    inputs come: gfp Z. cpre Z, whose iterates Z_0 = valid, Z_k+1 = Z_k & cpre Z_k say
+    within how many inputs the environment can block the swarm from outside it."""
+
+    def __init__(self, game: Game) -> None:
+        self.game, self.ops = game, Operators(game)
+        self._layers: dict[int | None, list[Node]] = {}
+
+    def _iterates(self, guarantee: int | None) -> list[Node]:
+        """Z_0, Z_1, ... up to the fixpoint, with every safety guarantee of the game (None)
+        or the one `guarantee` alone."""
+        if guarantee not in self._layers:
+            ops, game = self.ops, self.game
+            body = game.clauses.compiler.compile(game.mission.guarantees[guarantee].body) \
+                if guarantee is not None else game.clauses.sys_safety
+            moves = game.dfts_rel & body
+            layers = [ops.valid]
+            while True:
+                into = ops.dd.and_exists(moves, ops.prime(layers[-1]), ops.next_state)
+                z = layers[-1] & ops.dd.or_forall(ops.not_env, into, ops.next_inputs)
+                if z == layers[-1]:
+                    break
+                layers.append(z)
+            self._layers[guarantee] = layers
+        return self._layers[guarantee]
+
+    def _lost(self, guarantee: int | None, bits: dict[str, bool]) -> int | None:
+        """The first iterate that leaves the position out (None: it is safe)."""
+        t = self.game.bdd.true
+        return next((k for k, z in enumerate(self._iterates(guarantee))
+                     if self.game.bdd.let(bits, z) != t), None)
+
+    def safety_guarantees(self) -> list[int]:
+        mission = self.game.mission
+        return [i for i in self.game.clauses.chosen
+                if mission.guarantees[i].kind is ClauseKind.SAFETY]
+
+    def doom(self, pos: Position) -> Doom | None:
+        """None if the swarm can keep its safety guarantees forever from `pos`."""
+        space = self.game.space
+        bits = {**space.state_bits(*pos.state), **valuation_bits(space, pos.inputs)}
+        turns = self._lost(None, bits)
+        if turns is None:
+            return None
+        clauses = self.safety_guarantees()
+        alone = tuple(i for i in clauses if self._lost(i, bits) is not None)
+        return Doom(turns, alone or tuple(clauses))
 
 
 Policy = Callable[[Position, Valuation, list[StateKey]], StateKey]
