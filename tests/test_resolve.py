@@ -98,7 +98,9 @@ def test_region_forms() -> None:
 def test_swarm_and_control_defaults() -> None:
     m = mission()
     assert m.params == QpParams(robots=3)
-    assert set(SWARM_PARAMS) == {"robots", "radius", "separation", "max_speed", "dynamics"}
+    assert set(SWARM_PARAMS) == {"robots", "radius", "separation", "max_speed", "dynamics",
+                                 "control_period", "velocity_lag", "position_noise",
+                                 "max_accel"}
     assert set(CONTROL_PARAMS) >= {"settle_time", "mu", "goal_tolerance",
                                    "formation_tolerance", "slack_weight"}
 
@@ -347,7 +349,7 @@ def test_formation_with_the_wrong_number_of_offsets() -> None:
 
 def test_formation_closer_than_separation() -> None:
     d = one(add("formation tight = (-0.1, 0) (0, 0) (0.1, 0)"), "E402")
-    assert d.message == ("in formation 'tight' robots 1 and 2 are 0.1 m apart, closer than the "
+    assert d.message == ("in formation 'tight' robots 0 and 1 are 0.1 m apart, closer than the "
                          "separation 0.3 m")
     assert any("more pair" in n.message for n in d.notes)
 

@@ -92,7 +92,7 @@ def test_missing_start_state_is_explained() -> None:
     assert not res.realizable
     assert res.explanation is not None
     assert res.explanation.kind == "start-missing"
-    assert "the start state (1,0) vertical is not in the transition system: robot 3's disc " \
+    assert "the start state (1,0) vertical is not in the transition system: robot 2's disc " \
         "at (1.50, 1.00) overlaps obstacle cell (1,1)" == res.explanation.message
     m = _mission("specs/corridor_shaft.swarm")
     m = dataclasses.replace(m, start=dataclasses.replace(m.start, cells=((1, 0),)))
