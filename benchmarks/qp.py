@@ -11,7 +11,12 @@ the two solve the same QP. All solve the same recorded sequences of states:
 Per-step wall time of `FormationQp.solve` (everything the caller pays: Python wrapper,
 casadi Function, solver, validity check) and of `solve_paper_ipopt` (build + solve) is
 reported as median / p95 / max; the commands of the two are compared where both succeed.
-Also compares the conic solvers and the `pairs="local"` option.
+Also compares the conic solvers and the `pairs="local"` option, and (issue 25):
+  * swarm scale - grid-r for r = 25, 49, 100 with the per-robot QPs (the default from
+            PER_ROBOT_FROM robots) against the central QP (pairs="local"), median / p99
+            against 10 ms at r = 100;
+  * controller step - `SwarmController.step` on the paper case (r = 3): validation, the
+            reached check, the QP and the bookkeeping, median against 25 us.
 
     python benchmarks/qp.py            # about 2 minutes on 2 cores
     python benchmarks/qp.py --quick    # about 20 seconds
@@ -44,6 +49,8 @@ RESULTS = ROOT / "benchmarks" / "results" / "qp.json"
 DT = 0.01
 SPEED = 5.0
 TARGETS_US = {3: 100.0, 10: 500.0, 20: 2000.0}
+SCALE_P99_US = {100: 10_000.0}
+STEP_MEDIAN_US = 25.0
 SPEEDUP_TARGET = 30.0
 AGREEMENT = 1e-3  # max |u - u_ipopt| <= AGREEMENT * u_max
 
@@ -63,8 +70,9 @@ class Scenario:
 
 
 def qp_params(robots: int, **kw: object) -> QpParams:
+    # the central QP unless asked: the rows compared with ipopt solve the same QP as ipopt
     base: dict = dict(robots=robots, max_speed=SPEED, separation=0.2, radius=0.05,
-                      settle_time=4.0)
+                      settle_time=4.0, decomposition="central")
     base.update(kw)
     return QpParams(**base)
 
@@ -96,12 +104,12 @@ def block(robots: int, sx: float, sy: float) -> np.ndarray:
     return o - o.mean(axis=0)
 
 
-def grid(robots: int, steps: int) -> Scenario:
+def grid(robots: int, steps: int, **kw: object) -> Scenario:
     rng = np.random.default_rng(robots)
     x0 = block(robots, 0.4, 0.4) + rng.normal(0.0, 0.02, (robots, 2))
     half = 0.4 * math.ceil(math.sqrt(robots))
     box = (-half - 0.5, -half - 0.5, half + 1.5, half + 1.0)
-    return record(f"grid-{robots}", qp_params(robots), x0, np.array([1.0, 0.5]),
+    return record(f"grid-{robots}", qp_params(robots, **kw), x0, np.array([1.0, 0.5]),
                   block(robots, 0.55, 0.3), steps, box=box)
 
 
@@ -145,6 +153,58 @@ def subsample(states: list[np.ndarray], count: int) -> list[np.ndarray]:
         return states
     idx = np.linspace(0, len(states) - 1, count).round().astype(int)
     return [states[i] for i in idx]
+
+
+def scale_rows(quick: bool) -> list[dict]:
+    """Per-robot against central QP on the same recorded states, r = 25, 49, 100."""
+    out = []
+    for r in (25, 49, 100):
+        sc = grid(r, 60 if quick else 200, decomposition="per_robot")
+        row: dict = {"robots": r, "states": len(sc.states)}
+        for name, kw in (("per_robot", {"decomposition": "per_robot"}),
+                         ("central_local", {"decomposition": "central", "pairs": "local"})):
+            p = QpParams(**{**sc.params.__dict__, **kw})
+            t0 = time.perf_counter()
+            times, _, fails, qp = time_formation_qp(sc, p, sc.states)
+            row[name] = {**summary(times), "p99_us": float(np.percentile(times, 99)),
+                         "failures": fails, "rows": qp.constraint_count,
+                         "build_and_run_s": time.perf_counter() - t0}
+        out.append(row)
+        print(f"  scale r={r}: {len(sc.states)} states", flush=True)
+    return out
+
+
+def step_row(quick: bool) -> dict:
+    """SwarmController.step on the paper case (battery true), replayed in closed loop."""
+    from swarmspec.codegen import render as codegen
+    from swarmspec.frontend import load
+    from swarmspec.simulation.simulate import import_file
+    from swarmspec.synthesis import synthesize
+
+    mission = load(ROOT / "specs" / "paper_case.swarm").mission
+    assert mission is not None
+    strategy = synthesize(mission).strategy
+    assert strategy is not None
+    out = Path("/tmp") / "swarmspec_bench_step_ctl.py"
+    out.write_text(codegen.render_module(mission, strategy, module_name="bench_step_ctl",
+                                         source_file="paper_case.swarm"), "utf-8")
+    module = import_file(out)
+    times = []
+    for _ in range(2 if quick else 6):
+        ctl = module.Controller()
+        x, inputs = ctl.start_positions(), {"battery": True}
+        ctl.reset(x, inputs)
+        gc.disable()
+        try:
+            for _ in range(1500):
+                t0 = time.perf_counter()
+                u = ctl.step(x, inputs)
+                times.append(time.perf_counter() - t0)
+                x = x + DT * u
+        finally:
+            gc.enable()
+    t = np.array(times) * 1e6
+    return {"scenario": "paper_case step", **summary(t), "p99_us": float(np.percentile(t, 99))}
 
 
 def main() -> int:
@@ -195,6 +255,9 @@ def main() -> int:
         rows.append(row)
         print(f"  {sc.name}: {len(sc.states)} states", flush=True)
 
+    scale = scale_rows(quick)
+    step = step_row(quick)
+
     solver_rows = []
     for r in solver_sizes:
         sc = scenarios[r]
@@ -225,7 +288,30 @@ def main() -> int:
         print(f"{s['robots']:>3} {s['solver']:8} {s['median_us']:>9.1f} {s['p95_us']:>9.1f} "
               f"{s['max_us']:>9.1f} {s['failures']:>8}")
 
+    print()
+    print("Swarm scale (us per QP step on grid-r): per-robot QPs against the central QP "
+          "(pairs=\"local\")")
+    print(f"{'r':>3} {'per-robot med':>14} {'p99':>8} {'max':>8} {'central med':>12} "
+          f"{'p99':>8} {'max':>8} {'fails':>6}")
+    for row in scale:
+        a, b = row["per_robot"], row["central_local"]
+        print(f"{row['robots']:>3} {a['median_us']:>14.0f} {a['p99_us']:>8.0f} "
+              f"{a['max_us']:>8.0f} {b['median_us']:>12.0f} {b['p99_us']:>8.0f} "
+              f"{b['max_us']:>8.0f} {a['failures']:>3}/{b['failures']}")
+    print(f"\ncontroller step (paper case, r = 3): median {step['median_us']:.1f} us, "
+          f"p99 {step['p99_us']:.1f} us, {step['samples']} steps")
+
     checks = []
+    for row in scale:
+        if row["robots"] in SCALE_P99_US:
+            p99 = row["per_robot"]["p99_us"]
+            checks.append((f"r={row['robots']} per-robot p99 {p99:.0f} us <= "
+                           f"{SCALE_P99_US[row['robots']]:.0f} us",
+                           p99 <= SCALE_P99_US[row["robots"]]))
+        checks.append((f"grid-{row['robots']} no per-robot stops",
+                       row["per_robot"]["failures"] == 0))
+    checks.append((f"controller step median {step['median_us']:.1f} us <= "
+                   f"{STEP_MEDIAN_US:.0f} us", step["median_us"] <= STEP_MEDIAN_US))
     for row in rows:
         r, med = row["robots"], row["formation_qp"]["median_us"]
         if r in TARGETS_US:
@@ -251,7 +337,7 @@ def main() -> int:
         "machine": {"platform": platform.platform(), "processor": platform.processor(),
                     "python": platform.python_version(), "casadi": ca.__version__},
         "dt": DT, "max_speed": SPEED,
-        "rows": rows, "solvers": solver_rows,
+        "rows": rows, "solvers": solver_rows, "scale": scale, "controller_step": step,
         "checks": [{"check": t, "ok": ok} for t, ok in checks],
     }
     args.out.parent.mkdir(parents=True, exist_ok=True)

@@ -13,7 +13,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from swarmspec.controller import qp as qpmod
-from swarmspec.controller.params import QP_SOLVERS, QpParams
+from swarmspec.controller.params import PER_ROBOT_FROM, QP_SOLVERS, QpParams
 from swarmspec.controller.program import Workspace
 from swarmspec.controller.qp import (
     FormationQp,
@@ -56,6 +56,8 @@ class QpSettings(TypedDict, total=False):
     pairs: str
     local_radius: float | None
     local_pairs: int | None
+    decomposition: str
+    neighbours: int
     halfplanes: int
     ellipses: int
 
@@ -526,3 +528,43 @@ def test_the_language_offers_exactly_the_qp_solvers() -> None:
 
     assert set(CONTROL_PARAMS["solver"].choices) == set(QP_SOLVERS)
     assert QpParams(robots=1).solver == DEFAULT_QP_SOLVER
+
+
+# -- the per-robot decomposition (large swarms) -------------------------------------------
+
+def block_offsets(side: int, spacing: float) -> np.ndarray:
+    """A side x side block of robots `spacing` apart, centred on 0."""
+    cells = np.array([[c, r] for r in range(side) for c in range(side)], dtype=float)
+    offsets: np.ndarray = (cells - cells.mean(axis=0)) * spacing
+    return offsets
+
+
+def test_large_swarms_solve_per_robot_and_the_paper_case_centrally() -> None:
+    assert not params().per_robot and not FormationQp(params()).per_robot
+    assert params(robots=PER_ROBOT_FROM).per_robot
+    assert not params(robots=PER_ROBOT_FROM, decomposition="central").per_robot
+    assert params(robots=3, decomposition="per_robot").per_robot
+
+
+@pytest.mark.parametrize("turn", [False, True], ids=["one cell", "one cell, turned"])
+def test_per_robot_block_moves_one_cell_safely(turn: bool) -> None:
+    """25 robots in a 5 x 5 block (0.5 m apart) move one 1 m cell with the per-robot QPs
+    (the default at this size); turned, every robot crosses the block to the opposite slot.
+    No pair comes closer than the separation and no solve stops."""
+    start = block_offsets(5, 0.5)
+    target = start[::-1] if turn else start
+    qp = FormationQp(params(robots=25))
+    assert qp.per_robot
+    run = simulate(qp, start, np.array([1.0, 0.0]), target, 6.0, stop=not turn)
+    assert run.failures == 0, run.statuses[:3]
+    assert run.min_distance >= SEPARATION - 1e-6
+    assert run.max_speed <= SPEED * (1 + 1e-9)
+    if not turn:
+        assert run.reached_at is not None and run.reached_at < 3.0
+
+
+def test_per_robot_neighbour_slots_exhausted_is_a_status() -> None:
+    start = block_offsets(3, 0.35)
+    qp = FormationQp(params(robots=9, decomposition="per_robot", neighbours=2))
+    res = qp.solve(start, (1.0, 0.0), start)
+    assert not res.ok and "neighbour slots" in res.status and np.all(res.u == 0.0)

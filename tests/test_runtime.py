@@ -508,3 +508,48 @@ def test_any_array_is_refused_with_a_value_error_or_gets_a_bounded_command(
         return
     assert u.shape == (2, 2) and np.isfinite(u).all()
     assert np.all(np.linalg.norm(u, axis=1) <= 2.0 + 1e-9)
+
+
+# Commands of a recorded 15 s run (1500 steps of 10 ms, battery true) as sha256 of their
+# bytes, recorded before issue 25 cut the per-step Python: the cut changed no bit of them.
+# A deliberate change of the QP's rows or of the runtime changes these.
+RECORDED_RUNS = {
+    ("paper_case", "split"): "63ddbd425703e48904642b9517eaca2be8e84c1a9269d73490fffc54f9c907aa",
+    ("paper_case", "paper"): "94c6441a697d485366ea5e3c428d4f1a0dc5c0b7bce825f1a95beeca7e1c1eb1",
+    ("paper_case_crazyflie", "split"):
+        "2d9425a400713be9f15fc31cb5483b9a6e460527c983beb96d79000185c424af",
+    ("paper_case_crazyflie", "paper"):
+        "d36f581fad59cb9587c575c5d9e75534d158d9353d14f208a9a6725eb0703fd0",
+}
+
+
+@pytest.fixture(scope="module")
+def replay_modules() -> dict[str, ModuleType]:
+    """Each spec's controller module, built once for all its replays."""
+    return {}
+
+
+@pytest.mark.parametrize("spec, clf", [
+    pytest.param(spec, clf, marks=[pytest.mark.slow] if "crazyflie" in spec else [])
+    for spec, clf in sorted(RECORDED_RUNS)])  # the Crazyflie's check takes about a minute
+def test_a_recorded_run_replays_bit_for_bit(tmp_path: Path, replay_modules: dict[str, ModuleType],
+                                            spec: str, clf: str) -> None:
+    """The r = 3 controller's commands are those recorded, bit for bit: with the paper's
+    rows and the default ones, on the paper case and with the Crazyflie's model (lag and
+    acceleration bound: the uncertified stage and the fallback run too)."""
+    import hashlib
+
+    if spec not in replay_modules:
+        replay_modules[spec] = build_module(tmp_path, ROOT / "specs" / f"{spec}.swarm",
+                                            name=f"replay_{spec}")
+    ctl = replay_modules[spec].Controller(clf=clf)
+    x = ctl.start_positions()
+    inputs = {"battery": True}
+    ctl.reset(x, inputs)
+    commands = []
+    for _ in range(1500):
+        u = ctl.step(x, inputs)
+        commands.append(u.copy())
+        x = x + 0.01 * u
+    digest = hashlib.sha256(np.array(commands).tobytes()).hexdigest()
+    assert digest == RECORDED_RUNS[spec, clf], ctl.stats

@@ -19,6 +19,11 @@ QP_SOLVERS = ("daqp", "qpoases", "proxqp")
 DEFAULT_QP_SOLVER = "daqp"
 """Default conic solver; chosen by measurement, see docs/refinement.md."""
 
+PER_ROBOT_FROM = 25
+"""Swarms of this many robots and more solve the QP per robot by default (`decomposition`
+"auto"): the central QP's step time grows with r^3 and misses 10 ms at r = 100, see
+docs/refinement.md; smaller swarms, the paper's case among them, keep the central QP."""
+
 CLF_FORMS = ("split", "paper")
 """How the QP writes its CLF and barrier rows: "split" (the default, see docs/refinement.md)
 or "paper" (eq. swarm_qp as printed: one delta1 for every CLF, one delta2 for every CBF)."""
@@ -147,6 +152,14 @@ class QpParams:
     local_pairs: int | None = _param(None, None, '"local" mode: collision CBF slots; None: '
                                      "3 r (a solve with more close pairs fails)",
                                      kind="optional", minimum=1, maximum=5000)
+    decomposition: str = _param("auto", None, '"central": one QP for the swarm (the paper\'s); '
+                                '"per_robot": one small QP per robot with its neighbours, '
+                                'solved in one call (docs/refinement.md); "auto": per_robot '
+                                "from PER_ROBOT_FROM robots on", kind="name",
+                                choices=("auto", "central", "per_robot"))
+    neighbours: int = _param(12, None, '"per_robot": collision slots of each robot (a solve '
+                             "with more neighbours within local_radius fails)",
+                             kind="integer", minimum=1, maximum=99)
     halfplanes: int = _param(0, None, "extra half-plane slots applied to every robot",
                              kind="integer", minimum=0, maximum=64)
     ellipses: int = _param(0, None, "ellipse slots applied to every robot", kind="integer",
@@ -200,6 +213,13 @@ class QpParams:
         if self.velocity_lag <= 0:
             return 1.0
         return -math.expm1(-self.control_period / self.velocity_lag)
+
+    @property
+    def per_robot(self) -> bool:
+        """The QP is solved per robot (`decomposition`, "auto" by the swarm's size)."""
+        if self.decomposition == "auto":
+            return self.robots >= PER_ROBOT_FROM
+        return self.decomposition == "per_robot"
 
     @property
     def collision_radius(self) -> float:

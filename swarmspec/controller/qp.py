@@ -28,7 +28,7 @@ import math
 import os
 import sys
 from collections.abc import Iterator, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, NamedTuple, Self, TypeVar
 
 import casadi as ca
@@ -47,6 +47,7 @@ from swarmspec.controller.rows import (
     collision_cbfs_local,
     formation_clfs,
     free_space_cbfs,
+    neighbour_cbfs,
     reference_velocity,
     speed_polygon,
     stages,
@@ -100,7 +101,8 @@ def reached(positions: np.ndarray, waypoint: Sequence[float], offsets: np.ndarra
     x = np.asarray(positions, dtype=float).reshape(-1, 2)
     f = np.asarray(offsets, dtype=float).reshape(-1, 2)
     w = np.asarray(waypoint, dtype=float).reshape(2)
-    if np.linalg.norm(x.mean(axis=0) - w) > goal_tolerance:
+    c = x.sum(axis=0) / len(x) - w  # x.mean(axis=0) - w, without numpy's Python-level mean
+    if math.sqrt(c.dot(c)) > goal_tolerance:  # np.linalg.norm(c), as it computes it
         return False
     e = x - f
     d = e[:, None, :] - e[None, :, :]
@@ -240,8 +242,10 @@ class QpBuilder:
     half-plane and ellipse slots): the parameter symbols, then per formulation its rows, cost
     and bounds, compiled to casadi Functions. Nothing here runs per control step."""
 
-    def __init__(self, params: QpParams) -> None:
+    def __init__(self, params: QpParams, neighbours: int = 0) -> None:
         self.params = params
+        self.neighbours = neighbours
+        """Collision slots of the per-robot QP (params.robots is then 1), or 0."""
         self.robots = r = params.robots
         self.local = params.pairs == "local" and r > 1
         # collision CBF rows: one per pair, or in "local" mode local_pairs (3 r unless given)
@@ -262,6 +266,9 @@ class QpBuilder:
         if self.local:
             symbols.append(ca.SX.sym("pair_select", self.slots * self.robots))
             names.append("pair_select")
+        if self.neighbours:
+            symbols.append(ca.SX.sym("neighbours", 3 * self.neighbours))
+            names.append("neighbours")
         if p.max_accel is not None:
             symbols.append(ca.SX.sym("previous", nu))  # the last step's command
             names.append("previous")
@@ -326,6 +333,9 @@ class QpBuilder:
                             inner * p.formation_tolerance / (2.0 if self.local else 1.0))
         if self.local:
             collision_cbfs_local(rows, form, x, self.symbols[6], self.slots, r)
+        elif self.neighbours:
+            neighbour_cbfs(rows, form, x, self.symbols[self.names.index("neighbours")],
+                           self.neighbours)
         else:
             collision_cbfs(rows, form, x, r)
         free_space_cbfs(rows, form, x, box, hp, el, r)
@@ -350,36 +360,63 @@ class QpBuilder:
         return q, lbx, ubx
 
     def _answer(self, f: Formulation, args: list[ca.MX]) -> Answer:
-        """The solver's answer at parameters `args`, as MX."""
-        p = self.params
-        q, lbx, ubx = self._bounds(f)
-        g: ca.MX = ca.MX(ca.DM(q))
-        if not f.form.has_clfs:  # min |u - u_ref|^2
-            g = -2.0 * p.input_weight * reference_velocity(self.steered(args), args[1],
-                                                           args[2], self.robots, p)
-        a_mx, lba_mx, uba_mx = f.data(*args)
-        z = f.conic(h=f.hessian, g=g, a=a_mx, lba=lba_mx, uba=uba_mx,
+        """The solver's answer at parameters `args`, as MX: three calls (the rows, the conic
+        solver, the check of its answer), each an SX Function, so that the MX virtual machine
+        runs a handful of instructions per solve rather than one per bound."""
+        a_mx, lba_mx, uba_mx, g_mx = self._data(f)(*args)
+        _, lbx, ubx = self._bounds(f)
+        z = f.conic(h=f.hessian, g=g_mx, a=a_mx, lba=lba_mx, uba=uba_mx,
                     lbx=ca.DM(lbx), ubx=ca.DM(ubx))["x"]
-        violation = _violation(f.rows, z, a_mx, uba_mx, lbx, ubx)
+        return Answer(*self._check(f)(z, a_mx, uba_mx))
+
+    def _data(self, f: Formulation) -> ca.Function:
+        """Parameters -> (A, lba, uba, the linear cost g): the rows, and the fallback's pull
+        towards the target, min |u - u_ref|^2."""
+        q, _, _ = self._bounds(f)
+        g: ca.SX = ca.SX(ca.DM(q))
+        if not f.form.has_clfs:
+            g = -2.0 * self.params.input_weight * reference_velocity(
+                self.steered(self.symbols), self.symbols[1], self.symbols[2], self.robots,
+                self.params)
+        a, lba, uba = f.data(*self.symbols)
+        return ca.Function("swarm_qp_rows", self.symbols, [a, lba, uba, g])
+
+    def _check(self, f: Formulation) -> ca.Function:
+        """(z, A, uba) -> the fields of `Answer`."""
+        p, robots = self.params, self.robots
+        z = ca.SX.sym("z", f.z.velocities.stop + len(f.z.slacks))
+        a = ca.SX.sym("a", f.data.sparsity_out(0))
+        uba = ca.SX.sym("uba", f.rows.count)
+        _, lbx, ubx = self._bounds(f)
+        violation = _violation(f.rows, z, a, uba, lbx, ubx)
         u = z[f.z.velocities]
-        peak_speed2 = ca.mmax(ca.sum1(ca.reshape(u, 2, self.robots) ** 2))
+        peak_speed2 = ca.mmax(ca.sum1(ca.reshape(u, 2, robots) ** 2))
         slack = {name: z[col] for name, col in f.z.slack.items()}
-        delta2 = slack.get("delta2", ca.MX(p.barrier_rate))  # else the fixed rate
+        delta2 = slack.get("delta2", ca.SX(p.barrier_rate))  # else the fixed rate
         if "delta1" not in slack:  # the fallback: no CLF, no certificate
-            return Answer(u, ca.MX(math.nan), delta2, violation, peak_speed2, ca.MX(math.inf))
-        return Answer(u, slack["delta1"], delta2, violation, peak_speed2, slack["delta1"])
+            fields = (u, ca.SX(math.nan), delta2, violation, peak_speed2, ca.SX(math.inf))
+        else:
+            fields = (u, slack["delta1"], delta2, violation, peak_speed2, slack["delta1"])
+        return ca.Function("swarm_qp_check", [z, a, uba], list(fields))
 
 
-def _violation(rows: Rows, z: ca.MX, a: ca.MX, uba: ca.MX, lbx: list[float],
-               ubx: list[float]) -> ca.MX:
-    """The largest constraint violation of `z`, each scaled by 1 + |bound|."""
-    az = ca.mtimes(a, z)
+def _violation(rows: Rows, z: ca.SX, a: ca.SX, uba: ca.SX, lbx: list[float],
+               ubx: list[float]) -> ca.SX:
+    """The largest constraint violation of `z`, each scaled by 1 + |bound|. Entries and
+    bounds that are constants of the rows (the speed polygon's) enter as constants, so that
+    casadi folds them: the check costs less than the rows."""
+    values: list[Any] = a.nonzeros()
+    # `a` holds the nonzeros of rows.matrix() in column-major order, one per entry
+    entries = sorted(rows.entries, key=lambda e: (e[1], e[0]))
+    if len(entries) == len(values):
+        values = [v if isinstance(v, float) else values[k]
+                  for k, (_, _, v) in enumerate(entries)]
+    az = ca.mtimes(ca.SX(a.sparsity(), ca.vertcat(*values)), z)
+    bound = [u if isinstance(u, float) else uba[k] for k, u in enumerate(rows.upper)]
     # every row is either  A z <= uba  (lba = -inf) or  A z >= 0  (uba = +inf); only the
     # finite sides enter the check (inf / inf would be nan, and mmax skips nan)
-    upper, lower = rows.upper_rows(), rows.lower_rows()
-    checks = [(az[upper] - uba[upper]) / (1.0 + ca.fabs(uba[upper]))]
-    if lower:
-        checks.append(-az[lower])
+    checks = [(az[k] - bound[k]) / (1.0 + ca.fabs(bound[k])) for k in rows.upper_rows()]
+    checks += [-az[k] for k in rows.lower_rows()]
     for k, (lo, hi) in enumerate(zip(lbx, ubx, strict=True)):
         if math.isfinite(lo):
             checks.append((lo - z[k]) / (1.0 + abs(lo)))
@@ -393,10 +430,12 @@ class QpInputs:
     a copy, and a named view of it per parameter (in `QpBuilder.names` order); slots no step
     fills stay inactive."""
 
-    def __init__(self, builder: QpBuilder) -> None:
-        self.buffer = np.zeros(sum(builder.sizes))
+    def __init__(self, builder: QpBuilder, copies: int = 0) -> None:
+        """copies: 0 for one QP, else the number of per-robot QPs (one row of the buffer,
+        a column of the mapped Function's input, each)."""
+        self.buffer = np.zeros((copies, sum(builder.sizes)) if copies else sum(builder.sizes))
         ends = np.cumsum(builder.sizes)
-        views = {name: self.buffer[end - size:end]
+        views = {name: self.buffer[..., end - size:end]
                  for name, size, end in zip(builder.names, builder.sizes, ends, strict=True)}
         self.x, self.waypoint, self.offsets = views["x"], views["w"], views["offsets"]
         self.box, self.halfplanes, self.ellipses = (views["box"], views["halfplanes"],
@@ -404,9 +443,12 @@ class QpInputs:
         self.pair_select = views.get("pair_select")
         self.lead = views.get("lead")
         self.previous = views.get("previous")
+        self.neighbours = views.get("neighbours")
         self.box[:] = NO_BOX
-        fill_slots(self.halfplanes, None, 3, INACTIVE_HALFPLANE)
-        fill_slots(self.ellipses, None, 6, INACTIVE_ELLIPSE)
+        for row in np.atleast_2d(self.halfplanes):
+            fill_slots(row, None, 3, INACTIVE_HALFPLANE)
+        for row in np.atleast_2d(self.ellipses):
+            fill_slots(row, None, 6, INACTIVE_ELLIPSE)
 
 
 # --- solving: one call per control step ------------------------------------------------------
@@ -416,11 +458,20 @@ class _Compiled:
     vector (`OutputLayout`), through casadi's zero-copy buffer."""
 
     def __init__(self, function: ca.Function, inputs: QpInputs, layout: OutputLayout,
-                 solver: str) -> None:
+                 solver: str, status: bool = True) -> None:
         self.function = function
-        self.out = np.zeros(layout.size)
+        copies = inputs.buffer.shape[:-1]  # () for one QP, (r,) per robot
+        self.out = np.zeros((*copies, layout.size))
+        self.velocities = self.out[..., layout.velocities]
         self._inputs = inputs
         self._solver = solver
+        # daqp is a dual active-set method: each iterate is dual feasible, so an answer that
+        # satisfies every row and bound (the check `_attempt` makes) is optimal within that
+        # tolerance whatever the status says; reading the status (the stats dict) would cost
+        # more than the solve itself at r = 3. The other solvers' answers need their status,
+        # unless `status` is False: a mapped Function's stats are those of one robot's QP,
+        # so each per-robot answer is judged by the check alone.
+        self._needs_status = status and solver != "daqp"
         self.renew()
 
     def renew(self) -> None:
@@ -433,7 +484,7 @@ class _Compiled:
         if self._solver == "qpoases":
             saved = self._inputs.buffer.copy()
             x = self._inputs.x
-            x[:] = np.arange(x.size) * 10.0  # robots 10 m apart: a harmless problem
+            x[...] = np.arange(x.size).reshape(x.shape) * 10.0  # 10 m apart: harmless
             with _quiet_stdout():
                 ev()
             self._inputs.buffer[:] = saved
@@ -442,9 +493,12 @@ class _Compiled:
         """Evaluate at the current inputs; None on success, else the solver's status."""
         self.out.fill(math.nan)  # an aborted evaluation leaves nan, never stale data
         self._eval()
-        stats = self._buf.stats()
-        if self._buf.ret() != 0 or not stats.get("success", False):
-            return f"solver: {stats.get('return_status', 'failed')}"
+        if self._buf.ret() != 0:
+            return "solver: failed"
+        if self._needs_status:
+            stats = self._buf.stats()
+            if not stats.get("success", False):
+                return f"solver: {stats.get('return_status', 'failed')}"
         return None
 
 
@@ -465,9 +519,14 @@ class FormationQp:
     def __init__(self, params: QpParams) -> None:
         params.validate()
         self.params = params
-        self._builder = QpBuilder(params)
-        self._inputs = QpInputs(self._builder)
-        self._outputs = OutputLayout.for_robots(params.robots)
+        self.per_robot = params.per_robot and params.robots > 1
+        if self.per_robot:
+            self._builder = QpBuilder(robot_params(params), params.neighbours)
+            self._inputs = QpInputs(self._builder, params.robots)
+        else:
+            self._builder = QpBuilder(params)
+            self._inputs = QpInputs(self._builder)
+        self._outputs = OutputLayout.for_robots(self._builder.robots)
         self._pairs = np.triu_indices(params.robots, 1)
         formulations = [self._builder.formulation(form) for form in stages(params)]
         self._stages = [self._compile(f) for f in formulations]
@@ -482,8 +541,11 @@ class FormationQp:
         self.failures = 0
 
     def _compile(self, f: Formulation) -> _Compiled:
-        return _Compiled(self._builder.flat_function(f), self._inputs, self._outputs,
-                         self.params.solver)
+        flat = self._builder.flat_function(f)
+        if self.per_robot:  # one call solves every robot's QP, one column each
+            flat = flat.map(self.params.robots)
+        return _Compiled(flat, self._inputs, self._outputs, self.params.solver,
+                         status=not self.per_robot)
 
     def fallback(self) -> _Compiled:
         """The safety fallback, compiled the first time it is needed (about as long as the QP
@@ -505,18 +567,13 @@ class FormationQp:
         positions); previous: (r, 2), with max_accel the last command (None: at rest).
         Never raises; when neither the QP nor its fallback can be solved, u = 0 (ok False)."""
         self.calls += 1
+        if self.per_robot:
+            return self._solve_robots(positions, waypoint, offsets, free_box, halfplanes,
+                                      ellipses, lead, previous)
         try:
             problem = self._load(positions, waypoint, offsets, free_box, halfplanes, ellipses)
-            if problem is None and self._inputs.lead is not None:
-                self._inputs.lead[:] = np.asarray(positions if lead is None else lead,
-                                                  dtype=float).reshape(-1)
-                if not np.isfinite(self._inputs.lead).all():
-                    problem = "non-finite input"
-            if problem is None and self._inputs.previous is not None:
-                self._inputs.previous[:] = 0.0 if previous is None else \
-                    np.asarray(previous, dtype=float).reshape(-1)
-                if not np.isfinite(self._inputs.previous).all():
-                    problem = "non-finite input"
+            if problem is None:
+                problem = self._load_model(positions, lead, previous)
             if problem is not None:
                 return self._fail(problem, math.nan)
             for stage in self._stages:  # split: delta1 <= 0 first, then delta1 free
@@ -533,6 +590,105 @@ class FormationQp:
         return self._fail(f"{status}; fallback {fallback}",
                           float(safety.out[self._outputs.violation]))
 
+    def _solve_robots(self, positions: np.ndarray, waypoint: Sequence[float],
+                      offsets: np.ndarray, free_box: Sequence[float] | None,
+                      halfplanes: Sequence[Sequence[float]] | None,
+                      ellipses: Sequence[Sequence[float]] | None, lead: np.ndarray | None,
+                      previous: np.ndarray | None) -> QpResult:
+        """`solve` with one QP per robot: every stage solves all robots in one call, and
+        each robot keeps the first stage whose answer passes the check (its barrier rows,
+        halves of the pairs' rows, hold in every stage, so any mix is safe)."""
+        try:
+            problem = self._load_robots(positions, waypoint, offsets, free_box, halfplanes,
+                                        ellipses, lead, previous)
+            if problem is not None:
+                return self._fail(problem, math.nan)
+            answer = np.full_like(self._stages[0].out, math.nan)
+            pending = np.ones(self.params.robots, dtype=bool)
+            fallback = False
+            for stage in [*self._stages, None]:
+                if stage is None:  # the safety fallback, for the robots still pending
+                    stage, fallback = self.fallback(), True
+                if stage.run() is None:
+                    good = pending & self._valid_rows(stage.out)
+                    answer[good] = stage.out[good]
+                    pending &= ~good
+                if not pending.any():
+                    break
+        except Exception as exc:  # noqa: BLE001 - the controller must never crash here
+            return self._fail(f"error: {type(exc).__name__}: {exc}", math.nan)
+        at = self._outputs
+        if pending.any():
+            return self._fail(f"solver: no valid answer for {int(pending.sum())} robots",
+                              math.nan)
+        if fallback:
+            self.fallbacks += 1
+        u = _onto_disc(answer[:, at.velocities].copy(), self.params.max_speed)
+        delta1 = math.nan if fallback else float(answer[:, at.delta1].max())
+        certified = not fallback and float(answer[:, at.premise].max()) <= self.params.tolerance
+        return QpResult(u, delta1, float(answer[:, at.delta2].max()), True,
+                        "fallback: a robot's QP failed" if fallback else "ok",
+                        float(answer[:, at.violation].max()), certified, fallback)
+
+    def _valid_rows(self, out: np.ndarray) -> np.ndarray:
+        """Per robot: its answer is finite and satisfies its rows within tolerance."""
+        at = self._outputs
+        violation = out[:, at.violation]
+        with np.errstate(invalid="ignore"):
+            valid: np.ndarray = (np.isfinite(out[:, at.velocities]).all(axis=1)
+                                 & np.isfinite(violation) & (violation <= self.params.tolerance))
+        return valid
+
+    def _load_robots(self, positions: np.ndarray, waypoint: Sequence[float],
+                     offsets: np.ndarray, free_box: Sequence[float] | None,
+                     halfplanes: Sequence[Sequence[float]] | None,
+                     ellipses: Sequence[Sequence[float]] | None, lead: np.ndarray | None,
+                     previous: np.ndarray | None) -> str | None:
+        """The per-robot QPs' inputs, one row each: robot i steers to its own place in the
+        formation, w + f_i - mean(f); a reason not to solve, or None."""
+        inputs, r = self._inputs, self.params.robots
+        x = np.asarray(positions, dtype=float).reshape(r, 2)
+        f = np.asarray(offsets, dtype=float).reshape(r, 2)
+        wx, wy = waypoint
+        inputs.x[...] = x
+        inputs.waypoint[...] = f - f.sum(axis=0) / r + (wx, wy)
+        inputs.box[...] = NO_BOX if free_box is None else (*free_box, 1.0)
+        for rows, target, width, inactive in ((halfplanes, inputs.halfplanes, 3,
+                                               INACTIVE_HALFPLANE),
+                                              (ellipses, inputs.ellipses, 6, INACTIVE_ELLIPSE)):
+            if target.size or rows:
+                fill_slots(target[0], rows, width, inactive)
+                target[1:] = target[0]
+        if inputs.lead is not None:
+            inputs.lead[...] = x if lead is None else np.asarray(lead, dtype=float).reshape(r, 2)
+        if inputs.previous is not None:
+            inputs.previous[...] = 0.0 if previous is None else \
+                np.asarray(previous, dtype=float).reshape(r, 2)
+        if not math.isfinite(inputs.buffer.sum()):
+            return "non-finite input"
+        return self._select_neighbours(x)
+
+    def _select_neighbours(self, x: np.ndarray) -> str | None:
+        """Per robot, every other robot within collision_radius into one of its slots; a
+        reason not to solve when some robot has more of them than slots (a dropped close
+        neighbour could collide)."""
+        slots, nb = self.params.neighbours, self._inputs.neighbours
+        assert nb is not None
+        d2 = np.sum((x[:, None, :] - x[None, :, :]) ** 2, axis=2)
+        np.fill_diagonal(d2, math.inf)
+        close = d2 <= self.params.collision_radius ** 2
+        most = int(close.sum(axis=1).max())
+        if most > slots:
+            return f"neighbour slots exhausted: {most} robots within local_radius, {slots} slots"
+        k = min(slots, len(x) - 1)
+        nearest = np.argsort(d2, axis=1, kind="stable")[:, :k]  # (r, k), the closest first
+        on = np.take_along_axis(close, nearest, axis=1)
+        view = nb.reshape(len(x), slots, 3)
+        view[:] = 0.0
+        view[:, :k, :2] = x[nearest] * on[..., None]
+        view[:, :k, 2] = on
+        return None
+
     # -- filling the parameters ----------------------------------------------------------
     def _load(self, positions: np.ndarray, waypoint: Sequence[float], offsets: np.ndarray,
               free_box: Sequence[float] | None, halfplanes: Sequence[Sequence[float]] | None,
@@ -540,18 +696,19 @@ class FormationQp:
         """Write the inputs into the shared buffer; a reason not to solve, or None."""
         inputs = self._inputs
         inputs.x[:] = np.asarray(positions, dtype=float).reshape(inputs.x.shape)
-        inputs.waypoint[:] = np.asarray(waypoint, dtype=float).reshape(2)
+        wx, wy = waypoint  # exactly two numbers (a numpy view would broadcast one)
+        inputs.waypoint[0], inputs.waypoint[1] = wx, wy
         inputs.offsets[:] = np.asarray(offsets, dtype=float).reshape(inputs.offsets.shape)
         if free_box is None:
             inputs.box[:] = NO_BOX
         else:
-            inputs.box[:4] = np.asarray(free_box, dtype=float).reshape(4)
+            inputs.box[:4] = free_box
             inputs.box[4] = 1.0
         if inputs.halfplanes.size or halfplanes:
             fill_slots(inputs.halfplanes, halfplanes, 3, INACTIVE_HALFPLANE)
         if inputs.ellipses.size or ellipses:
             fill_slots(inputs.ellipses, ellipses, 6, INACTIVE_ELLIPSE)
-        if not math.isfinite(float(inputs.buffer.sum())):
+        if not math.isfinite(inputs.buffer.sum()):
             return "non-finite input"
         if inputs.pair_select is not None:
             slots = self._builder.slots
@@ -559,6 +716,23 @@ class FormationQp:
             if needed > slots:
                 return f"local pairs exhausted: {needed} pairs within local_radius, " \
                        f"{slots} slots"
+        return None
+
+    def _load_model(self, positions: np.ndarray, lead: np.ndarray | None,
+                    previous: np.ndarray | None) -> str | None:
+        """The robot model's inputs: the lead points (None: the positions) and the last
+        command (None: at rest); a reason not to solve, or None."""
+        inputs = self._inputs
+        if inputs.lead is not None:
+            inputs.lead[:] = np.asarray(positions if lead is None else lead,
+                                        dtype=float).reshape(-1)
+            if not np.isfinite(inputs.lead).all():
+                return "non-finite input"
+        if inputs.previous is not None:
+            inputs.previous[:] = 0.0 if previous is None else \
+                np.asarray(previous, dtype=float).reshape(-1)
+            if not np.isfinite(inputs.previous).all():
+                return "non-finite input"
         return None
 
     def _select_pairs(self, x: np.ndarray, select: np.ndarray) -> int:
@@ -585,9 +759,9 @@ class FormationQp:
             if self.params.solver == "qpoases":
                 qp.renew()  # a failed hot start can poison the next one
             return status
-        out, at = qp.out, self._outputs
-        violation = float(out[at.violation])
-        if not np.isfinite(out[at.velocities]).all() or not math.isfinite(violation):
+        violation = float(qp.out[self._outputs.violation])
+        # the velocities are bounded when valid: their sum is finite exactly when they are
+        if not math.isfinite(violation) or not math.isfinite(qp.velocities.sum()):
             return "solver: non-finite solution"
         if violation > self.params.tolerance:
             return f"solver: constraint violation {violation:.2e}"
@@ -595,18 +769,32 @@ class FormationQp:
 
     def _result(self, qp: _Compiled, *, fallback: bool, status: str = "ok") -> QpResult:
         out, at = qp.out, self._outputs
-        u = out[at.velocities].reshape(-1, 2).copy()
+        u = qp.velocities.reshape(-1, 2).copy()
         vmax = self.params.max_speed
         if out[at.peak_speed2] > vmax * vmax:  # tiny polygon/rounding excess: onto the disc
-            norm2 = u[:, 0] ** 2 + u[:, 1] ** 2
-            over = norm2 > vmax * vmax
-            u[over] *= (vmax * (1.0 - 1e-12) / np.sqrt(norm2[over]))[:, None]
-        certified = not fallback and float(out[at.premise]) <= self.params.tolerance  # delta1<=0
-        return QpResult(u, float(out[at.delta1]), float(out[at.delta2]), True, status,
-                        float(out[at.violation]), certified, fallback)
+            u = _onto_disc(u, vmax)
+        delta1, delta2, violation, _, premise = out[at.delta1:].tolist()
+        certified = not fallback and premise <= self.params.tolerance  # delta1 <= 0
+        return QpResult(u, delta1, delta2, True, status, violation, certified, fallback)
 
     def _fail(self, status: str, violation: float) -> QpResult:
         self.failures += 1
         return QpResult(np.zeros((self.params.robots, 2)), math.nan, math.nan, False, status,
                         violation)
 
+
+def _onto_disc(u: np.ndarray, vmax: float) -> np.ndarray:
+    """`u` (r, 2) with every row longer than vmax scaled back onto the disc (in place)."""
+    norm2 = u[:, 0] ** 2 + u[:, 1] ** 2
+    over = norm2 > vmax * vmax
+    u[over] *= (vmax * (1.0 - 1e-12) / np.sqrt(norm2[over]))[:, None]
+    return u
+
+
+def robot_params(params: QpParams) -> QpParams:
+    """The parameters of one robot's QP in the per-robot decomposition: one robot, whose CLF
+    (the "centroid" CLF of a one-robot swarm) steers it to its place in the formation. Within
+    min(d_G, d_F / 2) of its place every robot is, the centroid is within d_G of the waypoint
+    and every pair within d_F of the formation: `reached` holds."""
+    return replace(params, robots=1, pairs="all", decomposition="central",
+                   goal_tolerance=min(params.goal_tolerance, 0.5 * params.formation_tolerance))

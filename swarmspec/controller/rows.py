@@ -258,6 +258,20 @@ def collision_cbfs_local(rows: Rows, form: Form, x: ca.SX, sel: ca.SX, slots: in
         form.barrier(rows, terms, h, push * ca.sumsqr(s) / 2.0)
 
 
+def neighbour_cbfs(rows: Rows, form: Form, x: ca.SX, nb: ca.SX, slots: int) -> None:
+    """The per-robot QP's half of each collision CBF (`nb`: per slot a neighbour's position
+    and 1, or 0 0 0 when empty): 2 (2 dx u_i) >= -gamma max(h, 0) + push, so that robot i's
+    and robot j's rows add up to the pair's row of `collision_cbfs`; an empty slot reads
+    0 u >= -gamma max(h, 0)."""
+    for k in range(slots):
+        on = nb[3 * k + 2]
+        dx = x[0:2] - nb[3 * k:3 * k + 2]
+        h, push = pair_barrier(dx, form.p.separation ** 2, form.p)
+        # an empty slot's h is 1: its row never binds, not even the paper's delta2 h >= 0
+        form.barrier(rows, robot_terms(0, 4.0 * dx[0] * on, 4.0 * dx[1] * on),
+                     on * h + (1.0 - on), push * on)
+
+
 def free_space_cbfs(rows: Rows, form: Form, x: ca.SX, box: ca.SX, hp: ca.SX, el: ca.SX,
                      r: int) -> None:
     """Per robot: the box walls, then the extra half-planes, then the ellipses."""
@@ -287,7 +301,7 @@ def free_space_cbfs(rows: Rows, form: Form, x: ca.SX, box: ca.SX, hp: ca.SX, el:
                          side * (ca.dot(d, pd) - 1.0))
 
 
-def reference_velocity(x: ca.MX, w: ca.MX, off: ca.MX, r: int, p: QpParams) -> ca.MX:
+def reference_velocity(x: ca.SX, w: ca.SX, off: ca.SX, r: int, p: QpParams) -> ca.SX:
     """The fallback's reference velocity: each robot straight to its target position
     w + offset_i with gain 2 a (a = mu pi / (2 T_ud)), capped at the polygon's apothem."""
     gain = 2.0 * p.clf_gain

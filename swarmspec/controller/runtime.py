@@ -143,12 +143,19 @@ def _linear_sum_assignment() -> Callable[[np.ndarray], tuple[np.ndarray, np.ndar
     return linear_sum_assignment  # type: ignore[no-any-return]  # scipy has no stubs
 
 
+def centroid(x: np.ndarray) -> tuple[float, float]:
+    """The mean of the rows of `x` (r, 2), as x.mean(axis=0) computes it (the sum, then one
+    division), without numpy's Python-level mean."""
+    sx, sy = x.sum(axis=0).tolist()
+    return sx / len(x), sy / len(x)
+
+
 def inside(x: np.ndarray, box: Box | None) -> bool:
     """Every robot centre of `x` (r, 2) is in `box`."""
     if box is None:
         return False
-    return bool(np.all((x[:, 0] >= box[0]) & (x[:, 1] >= box[1])
-                       & (x[:, 0] <= box[2]) & (x[:, 1] <= box[3])))
+    (xmin, ymin), (xmax, ymax) = x.min(axis=0).tolist(), x.max(axis=0).tolist()
+    return bool(box[0] <= xmin and box[1] <= ymin and xmax <= box[2] and ymax <= box[3])
 
 
 class Refinement:
@@ -313,6 +320,8 @@ class SwarmController:
         return tuple(values)
 
     def _positions(self, positions: object) -> np.ndarray:
+        """The positions as a float (r, 2) array, checked: real, finite, of that shape and
+        with a centroid that does not overflow."""
         try:
             given = np.asarray(positions)
         except (TypeError, ValueError):
@@ -323,6 +332,10 @@ class SwarmController:
         if given.shape != (self.robots, 2):
             raise ValueError(f"positions must have shape ({self.robots}, 2); got {given.shape}")
         x = given.astype(float)
+        # the common case in two reductions: no NaN (max and min would be NaN), and no sum
+        # of at most 100 robots' coordinates can overflow
+        if x.max() < 1e300 and x.min() > -1e300:
+            return x
         if not np.isfinite(x).all():
             raise ValueError("positions must be finite numbers")
         with np.errstate(over="ignore"):
@@ -381,7 +394,7 @@ class SwarmController:
             raise ValueError("call reset(positions, inputs) before step()")
         x = self._positions(positions)
         valuation = self._valuation(inputs)
-        self._check_on_path(x)
+        self._check_on_path(x, centroid(x))
         if self._reached(x):
             self._advance(valuation, x)
         return self._solve(x)
@@ -431,13 +444,13 @@ class SwarmController:
         self.target = self.program.output(node)
         self.refinement.begin(self.state, self.target, x)
 
-    def _check_on_path(self, x: np.ndarray) -> None:
+    def _check_on_path(self, x: np.ndarray, center: tuple[float, float]) -> None:
         """During the move a -> b the centroid travels from a's cell centre to b's: in any
         other cell the swarm was pushed off its path (OffPath; held in "hold" mode, where the
         QP keeps steering it back to the target)."""
         assert self.state is not None and self.target is not None
         workspace = self.program.workspace
-        cell = workspace.cell_of(x.mean(axis=0))
+        cell = workspace.cell_of(center)
         if cell not in (self.state[0], self.target[0]):
             where = f"in cell {cell}" if workspace.contains(cell) else "outside the workspace"
             self._violation(f"the swarm's centroid {_point(x.mean(axis=0))} is {where}, off "
