@@ -872,14 +872,20 @@ def test_a_4_mb_scenario_of_bad_events_stays_in_bounded_memory(mission: Path) ->
     scenario = mission.parent / "big.json"
     scenario.write_text(json.dumps({"events": events}))
     assert 4_000_000 < scenario.stat().st_size <= 4 * 2**20  # just under the size limit
-    proc = subprocess.Popen([*COMMAND, "simulate", "m.swarm", "--inputs", "big.json", "--out",
-                             "run"], cwd=mission.parent, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE, text=True)
-    _, status, usage = os.wait4(proc.pid, 0)
-    assert proc.stderr is not None
-    err = proc.stderr.read()
-    proc.stderr.close()
-    assert os.waitstatus_to_exitcode(status) == 2 and "Traceback" not in err
+    # The child's own peak, VmHWM, which execve resets. The rusage high-water mark does not
+    # reset: a child forked from this pytest process starts with pytest's resident pages
+    # (452 MB in the full suite) counted in it.
+    peak = ("import atexit, re, sys; atexit.register(lambda: sys.stderr.write("
+            "'VmHWM ' + re.search(r'VmHWM:\\s+(\\d+)', open('/proc/self/status').read())[1]"
+            " + chr(10))); from swarmspec.cli import main; sys.exit(main(sys.argv[1:]))")
+    done = subprocess.run([sys.executable, "-c", peak, "simulate", "m.swarm", "--inputs",
+                           "big.json", "--out", "run"], cwd=mission.parent,
+                          stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                          timeout=300)
+    err = done.stderr
+    assert done.returncode == 2 and "Traceback" not in err
     assert "big.json: events[0].set: unknown input 'batery' (did you mean 'battery'?)" in err
     assert len([line for line in err.splitlines() if "big.json:" in line]) == 10
-    assert usage.ru_maxrss < 250 * 1024, f"peak {usage.ru_maxrss / 1024:.0f} MB"
+    found = re.search(r"VmHWM (\d+)", err)
+    assert found is not None, err
+    assert int(found[1]) < 250 * 1024, f"peak {int(found[1]) / 1024:.0f} MB"
