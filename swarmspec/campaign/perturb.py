@@ -37,6 +37,10 @@ PERTURBATIONS = (
     Perturbation("noise", "m", "position measurement noise: the controller sees every "
                  "coordinate plus Gaussian noise of this standard deviation, drawn at each "
                  "control update; the monitor checks the true positions"),
+    Perturbation("noise_disc", "m", "bounded position measurement noise: each robot's "
+                 "measured position is off by a vector drawn uniformly in the disc of this "
+                 "radius, at each control update (inside a declared position_noise when at "
+                 "most it)"),
     Perturbation("actuation", "fraction", "multiplicative velocity noise: each command is "
                  "executed as u * (1 + e), e Gaussian with this standard deviation per robot "
                  "and axis, drawn with every command"),

@@ -3,8 +3,9 @@
 A `Disturbance` is a plain value (levels plus a seed). `Disturbance.plant` puts it
 between the generated controller and the simulated robots:
 
-  * the controller sees positions with measurement noise (`noise`, m, Gaussian per
-    coordinate, drawn at every control update);
+  * the controller sees positions with measurement noise, drawn at every control update:
+    `noise` (m, Gaussian per coordinate, unbounded) and `noise_disc` (m, each robot's
+    error uniform in the disc of that radius: bounded, like a declared `position_noise`);
   * it runs on its own clock (`rate`, Hz): between updates its last command is held
     (zero-order hold), and it reads the environment's inputs only at updates;
   * the robots execute each command with a random gain and offset (`actuation`,
@@ -41,6 +42,8 @@ class Disturbance:
     """Levels of each perturbation (0 or 1.0 for `speed`: none) and the seed of its noise."""
 
     noise: float = 0.0
+    noise_disc: float = 0.0
+    """Radius of the disc each measured position's error is drawn from, uniformly."""
     actuation: float = 0.0
     actuation_abs: float = 0.0
     rate: float = 0.0
@@ -61,7 +64,7 @@ class Disturbance:
 
     def check(self, dt: float) -> None:
         """Raise DisturbanceError unless every level is in range for time step `dt`."""
-        for name in ("noise", "actuation", "actuation_abs", "lag", "rate"):
+        for name in ("noise", "noise_disc", "actuation", "actuation_abs", "lag", "rate"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
                 raise DisturbanceError(f"{name} must be a number >= 0; got {value:g}")
@@ -105,9 +108,13 @@ class Plant:
 
     def measure(self, x: np.ndarray) -> np.ndarray:
         """Positions as the controller's sensors report them."""
-        if not self.disturbance.noise:
-            return x
-        return np.asarray(x + self._rng.normal(0.0, self.disturbance.noise, x.shape))
+        d = self.disturbance
+        seen = x
+        if d.noise:
+            seen = seen + self._rng.normal(0.0, d.noise, x.shape)
+        if d.noise_disc:
+            seen = seen + disc_errors(self._rng, d.noise_disc, x.shape[0])
+        return np.asarray(seen)
 
     def command(self, u: np.ndarray) -> None:
         """A new command from the controller: the velocity the actuators will try to give."""
@@ -133,6 +140,14 @@ class Plant:
             v[too_fast] *= (self.top_speed / speed[too_fast])[:, None]
         self._velocity = v
         return np.asarray(x + self.dt * v)
+
+
+def disc_errors(rng: np.random.Generator, radius: float, robots: int) -> np.ndarray:
+    """One error per robot, uniform in the disc of `radius` (area-uniform: the distance is
+    radius * sqrt(U), not radius * U, which would crowd the errors near the centre)."""
+    distance = radius * np.sqrt(rng.random(robots))
+    angle = rng.uniform(0.0, 2.0 * np.pi, robots)
+    return np.stack([distance * np.cos(angle), distance * np.sin(angle)], axis=1)
 
 
 class _SampledController:
