@@ -173,3 +173,30 @@ def test_the_declared_model_keeps_the_robots_apart(case: str, ideal: ModuleType,
         return
     unaware, _ = _fly(ideal, **plant)  # type: ignore[arg-type]
     assert unaware < SEPARATION, (case, unaware)  # the model matters: the test can fail
+
+
+def test_arrival_is_judged_with_the_tolerances_less_the_noise() -> None:
+    p = QpParams(robots=3, position_noise=0.01, goal_tolerance=0.15, formation_tolerance=0.05)
+    assert p.arrival_tolerances == pytest.approx((0.14, 0.03))
+    assert QpParams(robots=3).arrival_tolerances == (0.15, 0.05)
+
+
+@pytest.mark.slow  # compiles a mission and flies it 20 s
+def test_under_declared_noise_every_measured_arrival_is_a_true_one(tmp_path: Path) -> None:
+    """Issue 23's noise campaign: judged on the measured positions against the mission's own
+    tolerances, 350 of 500 runs with 1 cm of noise 'arrived' with the true formation 0.052 m
+    off (tolerance 0.05). With the tolerances less what the noise can hide, the monitor's
+    arrival check (on the true positions) passes."""
+    import json
+
+    from swarmspec.cli import main
+
+    mission = _mission(tmp_path, "noisy", "  position_noise 0.01")
+    out = tmp_path / "run"
+    for seed in ("2968811710", "7"):
+        code = main(["simulate", str(mission), "--seed", seed, "--duration", "20",
+                     "--perturb", "noise_disc=0.01", "--out", str(out)])
+        assert code in (0, 3)  # satisfied or inconclusive (20 s): nothing failed
+        checks = {c["check"]: c["result"]
+                  for c in json.loads((out / "report.json").read_text())["monitor"]["checks"]}
+        assert checks["arrival"] == "ok" and checks["separation"] == "ok", checks

@@ -207,6 +207,15 @@ class QpParams:
         return min(caps)
 
     @property
+    def arrival_tolerances(self) -> tuple[float, float]:
+        """(d_G, d_F) as the controller judges arrival on measured positions: each shrunk by
+        what the noise bound e can hide (the centroid is off by at most e, a pair by at most
+        2 e), so an arrival it measures is one the true positions make; without noise, the
+        mission's tolerances."""
+        e = self.position_noise
+        return self.goal_tolerance - e, self.formation_tolerance - 2.0 * e
+
+    @property
     def lag_gain(self) -> float:
         """1 - exp(-period / tau): how far one period moves the velocity towards the command
         (1 without lag)."""

@@ -328,9 +328,10 @@ class QpBuilder:
             inner = 0.5 if "lead" in self.names else 1.0
             p = self.params
             lead = self.steered(self.symbols)
-            centroid_clf(rows, form, lead, w, r, inner * p.goal_tolerance)
+            d_g, d_f = p.arrival_tolerances
+            centroid_clf(rows, form, lead, w, r, inner * d_g)
             formation_clfs(rows, form, lead, off, self.formation_pairs,
-                            inner * p.formation_tolerance / (2.0 if self.local else 1.0))
+                            inner * d_f / (2.0 if self.local else 1.0))
         if self.local:
             collision_cbfs_local(rows, form, x, self.symbols[6], self.slots, r)
         elif self.neighbours:

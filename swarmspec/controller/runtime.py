@@ -239,9 +239,9 @@ class Refinement:
 
     def reached(self, x: np.ndarray) -> bool:
         """The swarm is at the target: centroid within goal_tolerance of the cell centre and
-        every pair within formation_tolerance of the formation."""
-        return reached(x, self.waypoint, self.offsets, self.params.goal_tolerance,
-                       self.params.formation_tolerance)
+        every pair within formation_tolerance of the formation (each less what the declared
+        position noise can hide: `QpParams.arrival_tolerances`)."""
+        return reached(x, self.waypoint, self.offsets, *self.params.arrival_tolerances)
 
     def command(self, x: np.ndarray) -> QpResult:
         """One control step from positions `x`: hand the box over if every robot is in the new

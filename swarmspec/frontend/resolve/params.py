@@ -105,8 +105,10 @@ def _check_robot_model(ctx: Context, p: QpParams, spans: Mapping[tuple[str, str]
         if p.position_noise > 0 and 2.0 * p.position_noise >= tolerance:
             ctx.report(warning(
                 "W406", f"position_noise {_g(p.position_noise)} m is at least half of {key} "
-                        f"{_g(tolerance)} m: a measurement can show the swarm arrived when it "
-                        "has not, or never show it arrived",
+                        f"{_g(tolerance)} m: the controller judges arrival on measured "
+                        "positions with the tolerances less what the noise can hide "
+                        "(goal_tolerance - noise, formation_tolerance - 2 noise), which leaves "
+                        f"{key} no room",
                 where(("swarm", "position_noise"), ("control", key)),
                 suggestion=f"make {key} more than {_g(2.0 * p.position_noise)} m"))
     if p.max_accel is not None and p.max_speed / p.max_accel > p.settle_time:

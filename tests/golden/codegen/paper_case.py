@@ -397,6 +397,15 @@ class QpParams:
         return min(caps)
 
     @property
+    def arrival_tolerances(self) -> tuple[float, float]:
+        """(d_G, d_F) as the controller judges arrival on measured positions: each shrunk by
+        what the noise bound e can hide (the centroid is off by at most e, a pair by at most
+        2 e), so an arrival it measures is one the true positions make; without noise, the
+        mission's tolerances."""
+        e = self.position_noise
+        return self.goal_tolerance - e, self.formation_tolerance - 2.0 * e
+
+    @property
     def lag_gain(self) -> float:
         """1 - exp(-period / tau): how far one period moves the velocity towards the command
         (1 without lag)."""
@@ -995,9 +1004,10 @@ class QpBuilder:
             inner = 0.5 if "lead" in self.names else 1.0
             p = self.params
             lead = self.steered(self.symbols)
-            centroid_clf(rows, form, lead, w, r, inner * p.goal_tolerance)
+            d_g, d_f = p.arrival_tolerances
+            centroid_clf(rows, form, lead, w, r, inner * d_g)
             formation_clfs(rows, form, lead, off, self.formation_pairs,
-                            inner * p.formation_tolerance / (2.0 if self.local else 1.0))
+                            inner * d_f / (2.0 if self.local else 1.0))
         if self.local:
             collision_cbfs_local(rows, form, x, self.symbols[6], self.slots, r)
         elif self.neighbours:
@@ -2088,9 +2098,9 @@ class Refinement:
 
     def reached(self, x: np.ndarray) -> bool:
         """The swarm is at the target: centroid within goal_tolerance of the cell centre and
-        every pair within formation_tolerance of the formation."""
-        return reached(x, self.waypoint, self.offsets, self.params.goal_tolerance,
-                       self.params.formation_tolerance)
+        every pair within formation_tolerance of the formation (each less what the declared
+        position noise can hide: `QpParams.arrival_tolerances`)."""
+        return reached(x, self.waypoint, self.offsets, *self.params.arrival_tolerances)
 
     def command(self, x: np.ndarray) -> QpResult:
         """One control step from positions `x`: hand the box over if every robot is in the new
