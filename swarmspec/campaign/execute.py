@@ -28,6 +28,7 @@ import signal
 import socket
 import tempfile
 import threading
+import time
 import zipfile
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
@@ -236,6 +237,21 @@ SCHEMES = {
 """Why a scheduler address of another protocol than tcp:// is refused, by protocol."""
 
 
+def _connect(host: str, port: int, timeout: float) -> None:
+    """A TCP connection to (host, port) and back, retried while it is refused until
+    `timeout` (a scheduler started just before the campaign may not listen yet)."""
+    deadline = time.monotonic() + timeout
+    while True:
+        left = deadline - time.monotonic()
+        try:
+            socket.create_connection((host, port), timeout=max(left, 0.1)).close()
+            return
+        except ConnectionRefusedError:
+            if left <= 0:
+                raise
+            time.sleep(min(0.2, max(left, 0.0)))
+
+
 def probe_scheduler(address: str, timeout: float | None = None) -> None:
     """Return when a Dask scheduler answers at `address`; an ExecuteError naming the address
     and what to do otherwise, within about 2 x `timeout` (MAX_SCHEDULER_WAIT)."""
@@ -250,7 +266,7 @@ def probe_scheduler(address: str, timeout: float | None = None) -> None:
                            f"{DEFAULT_PORT}")
     try:
         host, port = parse_host_port(location, DEFAULT_PORT)
-        socket.create_connection((host, port), timeout=timeout).close()
+        _connect(host, port, timeout)
     except (OSError, ValueError) as exc:
         raise ExecuteError(f"cannot reach a Dask scheduler at {address} ({exc}); start one "
                            f"with 'dask scheduler' and workers with 'dask worker {address}'"
