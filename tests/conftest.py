@@ -10,6 +10,8 @@ import pytest
 from hypothesis.configuration import set_hypothesis_home_dir
 
 from swarmspec import locations
+from swarmspec.mission import Mission
+from swarmspec.simulation.contract import ControllerModule
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -27,6 +29,23 @@ def pytest_addoption(parser: pytest.Parser) -> None:
 def _outputs_outside_the_source_tree(tmp_path_factory: pytest.TempPathFactory) -> None:
     """Default outputs (builds, runs, the module cache) go to a temporary SWARMSPEC_HOME."""
     os.environ["SWARMSPEC_HOME"] = str(tmp_path_factory.mktemp("swarmspec_home"))
+
+
+@pytest.fixture(scope="session")
+def paper_controller(tmp_path_factory: pytest.TempPathFactory
+                     ) -> tuple[Mission, ControllerModule]:
+    """The paper case and its compiled controller module, synthesized once per session."""
+    from swarmspec.codegen import emit
+    from swarmspec.frontend import load
+    from swarmspec.simulation.simulate import load_module
+    from swarmspec.synthesis import synthesize
+
+    mission = load(ROOT / "specs" / "paper_case.swarm").mission
+    assert mission is not None
+    strategy = synthesize(mission).strategy
+    assert strategy is not None
+    path = emit.cached_module(mission, strategy, tmp_path_factory.mktemp("cache"))
+    return mission, load_module(path)
 
 
 @pytest.fixture

@@ -20,15 +20,13 @@ from runs import good_run, paper_mission
 from swarmspec import monitor, record
 from swarmspec.campaign.summary import reproduce
 from swarmspec.cli import main
-from swarmspec.codegen import emit
 from swarmspec.frontend import load
 from swarmspec.mission import Mission
 from swarmspec.record import PlantInfo
 from swarmspec.simulation.contract import ControllerModule
 from swarmspec.simulation.disturbance import Disturbance
 from swarmspec.simulation.plants import IDEAL, LagPlant, PlantError, PlantSpec
-from swarmspec.simulation.simulate import RandomEnvironment, load_module, simulate
-from swarmspec.synthesis import synthesize
+from swarmspec.simulation.simulate import RandomEnvironment, simulate
 
 ROOT = Path(__file__).resolve().parent.parent
 PAPER = ROOT / "specs" / "paper_case.swarm"
@@ -36,13 +34,9 @@ HAS_CRAZYFLOW = importlib.util.find_spec("crazyflow") is not None
 
 
 @pytest.fixture(scope="module")
-def paper(tmp_path_factory: pytest.TempPathFactory) -> tuple[Mission, ControllerModule]:
-    mission = load(PAPER).mission
-    assert mission is not None
-    strategy = synthesize(mission).strategy
-    assert strategy is not None
-    path = emit.cached_module(mission, strategy, tmp_path_factory.mktemp("cache"))
-    return mission, load_module(path)
+def paper(paper_controller: tuple[Mission, ControllerModule]
+          ) -> tuple[Mission, ControllerModule]:
+    return paper_controller
 
 
 def test_ideal_plant_is_x_plus_dt_u_bit_for_bit(

@@ -9,18 +9,15 @@ import numpy as np
 import pytest
 
 from swarmspec import record
-from swarmspec.codegen import emit as compiler
 from swarmspec.frontend import load, load_text
 from swarmspec.mission import Mission
 from swarmspec.simulation.contract import ControllerModule
 from swarmspec.simulation.simulate import (
     RandomEnvironment,
     ScenarioError,
-    load_module,
     load_scenario,
     simulate,
 )
-from swarmspec.synthesis import synthesize
 
 ROOT = Path(__file__).resolve().parent.parent
 PAPER = ROOT / "specs" / "paper_case.swarm"
@@ -28,13 +25,9 @@ SCENARIO = ROOT / "specs" / "scenarios" / "paper_case.json"
 
 
 @pytest.fixture(scope="module")
-def paper(tmp_path_factory: pytest.TempPathFactory) -> tuple[Mission, ControllerModule]:
-    mission = load(PAPER).mission
-    assert mission is not None
-    strategy = synthesize(mission).strategy
-    assert strategy is not None
-    path = compiler.cached_module(mission, strategy, tmp_path_factory.mktemp("cache"))
-    return mission, load_module(path)
+def paper(paper_controller: tuple[Mission, ControllerModule]
+          ) -> tuple[Mission, ControllerModule]:
+    return paper_controller
 
 
 def test_same_seed_same_run(paper: tuple[Mission, ControllerModule]) -> None:
