@@ -171,16 +171,10 @@ def check_boundary(mission: Mission, run: Run, found: Findings) -> Stats:
 
 def check_speed(mission: Mission, run: Run, found: Findings) -> Stats:
     """The commanded velocities never exceed max_speed."""
-    u, t = run.velocities, run.times
+    t = run.times
     limit = mission.params.max_speed
-    speed = np.linalg.norm(u, axis=2)
-    worst = speed.max(axis=1)
-    bad = worst > limit + SPEED_TOLERANCE
-    for a, b, k in _episodes(bad, worst, lowest=False):
-        i = int(np.argmax(speed[k]))
-        found.add("speed", FAILURE, f"robot {i} moves at {worst[k]:.3f} m/s (max_speed "
-                                    f"{limit} m/s) during t = {t[a]:.2f}..{t[b - 1]:.2f} s",
-                  t[k])
+    worst = _overspeed(found, "speed", run.velocities, t, limit, "moves at",
+                       f"max_speed {limit} m/s")
     k = int(np.argmax(worst))
     found.row("speed", f"max {worst[k]:.3f} m/s (t = {t[k]:.2f} s), limit {limit} m/s")
     return {"max_speed": float(worst[k])}
@@ -236,14 +230,20 @@ def _check_actual(run: Run, limit: float, envelope: str, found: Findings) -> flo
         found.add("motion", FAILURE, f"the actual velocities have shape {v.shape} (positions "
                                      f"{run.positions.shape}) or non-finite numbers", 0.0)
         return None
-    speed = np.linalg.norm(v, axis=2)
-    worst = speed.max(axis=1)
-    bad = worst > limit + SPEED_TOLERANCE
-    for a, b, k in _episodes(bad, worst, lowest=False):
+    return float(_overspeed(found, "motion", v, t, limit, "flies at", envelope).max())
+
+
+def _overspeed(found: Findings, check: str, velocities: np.ndarray, t: np.ndarray,
+               limit: float, verb: str, limit_text: str) -> np.ndarray:
+    """Per sample, the fastest robot's speed; every episode above `limit` is a failure of
+    `check`, naming the robot ("robot 2 <verb> 5.1 m/s (<limit_text>) during ...")."""
+    speed = np.linalg.norm(velocities, axis=2)
+    worst: np.ndarray = speed.max(axis=1)
+    for a, b, k in _episodes(worst > limit + SPEED_TOLERANCE, worst, lowest=False):
         i = int(np.argmax(speed[k]))
-        found.add("motion", FAILURE, f"robot {i} flies at {worst[k]:.3f} m/s ({envelope}) "
-                                     f"during t = {t[a]:.2f}..{t[b - 1]:.2f} s", t[k])
-    return float(worst.max())
+        found.add(check, FAILURE, f"robot {i} {verb} {worst[k]:.3f} m/s ({limit_text}) "
+                                  f"during t = {t[a]:.2f}..{t[b - 1]:.2f} s", t[k])
+    return worst
 
 
 def check_settle(mission: Mission, run: Run, found: Findings) -> Stats:
