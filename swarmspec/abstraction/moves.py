@@ -311,17 +311,19 @@ class MoveChecker:
 @dataclass(frozen=True)
 class Plant:
     """The robots as the mission declares them, for the check: commands held for `step`
-    seconds, the velocity following them with the time constant `lag`."""
+    seconds, the velocity following them with the time constant `lag` (`gain`: how far one
+    step moves it towards the command, the controller's own `QpParams.lag_gain`)."""
 
     step: float
     lag: float
+    gain: float = 1.0
 
     @classmethod
     def declared(cls, params: QpParams) -> Plant:
+        if params.velocity_lag > 0:  # one step per call, as the controller predicts them
+            return cls(params.control_period, params.velocity_lag, params.lag_gain)
         # without a lag the check keeps its own step (DT) unless the controller is slower
-        step = params.control_period if params.velocity_lag > 0 \
-            else max(DT, params.control_period)
-        return cls(step, params.velocity_lag)
+        return cls(max(DT, params.control_period), 0.0)
 
     def moving(self, v: np.ndarray, u: np.ndarray) -> bool:
         """The robots still move: a command, or (under a lag) a velocity not yet decayed."""
@@ -332,9 +334,8 @@ class Plant:
         """Positions and velocities one step later (the lag's exact solution for a held u)."""
         if self.lag <= 0:
             return x + self.step * u, u
-        gain = -math.expm1(-self.step / self.lag)
-        moved = self.lag * gain
-        return x + moved * v + (self.step - moved) * u, v + gain * (u - v)
+        moved = self.lag * self.gain
+        return x + moved * v + (self.step - moved) * u, v + self.gain * (u - v)
 
 
 def _relative(centre: tuple[float, float], old: Box, new: Box) -> tuple[float, ...]:
