@@ -660,11 +660,9 @@ class FormationQp:
             if target.size or rows:
                 fill_slots(target[0], rows, width, inactive)
                 target[1:] = target[0]
-        if inputs.lead is not None:
-            inputs.lead[...] = x if lead is None else np.asarray(lead, dtype=float).reshape(r, 2)
-        if inputs.previous is not None:
-            inputs.previous[...] = 0.0 if previous is None else \
-                np.asarray(previous, dtype=float).reshape(r, 2)
+        problem = self._load_model(x, lead, previous)
+        if problem is not None:
+            return problem
         if not math.isfinite(inputs.buffer.sum()):
             return "non-finite input"
         return self._select_neighbours(x)
@@ -721,17 +719,18 @@ class FormationQp:
 
     def _load_model(self, positions: np.ndarray, lead: np.ndarray | None,
                     previous: np.ndarray | None) -> str | None:
-        """The robot model's inputs: the lead points (None: the positions) and the last
-        command (None: at rest); a reason not to solve, or None."""
+        """The robot model's inputs (the central QP's flat views, or the per-robot QPs' one
+        row per robot): the lead points (None: the positions) and the last command (None:
+        at rest); a reason not to solve, or None."""
         inputs = self._inputs
         if inputs.lead is not None:
-            inputs.lead[:] = np.asarray(positions if lead is None else lead,
-                                        dtype=float).reshape(-1)
+            inputs.lead[...] = np.asarray(positions if lead is None else lead,
+                                          dtype=float).reshape(inputs.lead.shape)
             if not np.isfinite(inputs.lead).all():
                 return "non-finite input"
         if inputs.previous is not None:
-            inputs.previous[:] = 0.0 if previous is None else \
-                np.asarray(previous, dtype=float).reshape(-1)
+            inputs.previous[...] = 0.0 if previous is None else \
+                np.asarray(previous, dtype=float).reshape(inputs.previous.shape)
             if not np.isfinite(inputs.previous).all():
                 return "non-finite input"
         return None
